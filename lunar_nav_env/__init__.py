@@ -1,0 +1,3 @@
+"""lunar-nav: Gymnasium environments for lunar micro-rover navigation."""
+
+from __future__ import annotations
