@@ -109,7 +109,9 @@ def validate_field_arrays(
     """Check a field's data; raise ValueError naming the bad value."""
     x0, y0, x1, y1 = bounds
     if not all(np.isfinite(bounds)) or not (x1 > x0 and y1 > y0):
-        raise ValueError(f"bounds must be finite with x_max > x_min and y_max > y_min, got {bounds}")
+        raise ValueError(
+            f"bounds must be finite with x_max > x_min and y_max > y_min, got {bounds}"
+        )
     obstacles = np.asarray(obstacles, dtype=np.float64)
     if obstacles.ndim != 2 or obstacles.shape[1] != 3:
         raise ValueError(f"obstacles must have shape (N, 3) (x, y, radius), got {obstacles.shape}")

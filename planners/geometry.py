@@ -116,3 +116,127 @@ def ends_in_goal(path: np.ndarray, goal: tuple[float, float], goal_radius: float
     if path.shape[0] == 0:
         return False
     return bool(np.hypot(path[-1, 0] - goal[0], path[-1, 1] - goal[1]) <= goal_radius + 1e-9)
+
+
+def segment_hits_circles(
+    a: np.ndarray,
+    b: np.ndarray,
+    circles: np.ndarray,
+    tol: float = 1e-9,
+    chunk_elems: int = 1 << 15,
+) -> np.ndarray:
+    """Which segments enter the interior of at least one circle.
+
+    A segment *hits* circle ``(x, y, R)`` when its distance to the centre is below
+    ``R - tol``; a segment that only touches the circle (a tangent) does not hit it. The test
+    is exact (closest point of the segment, not sampled) and vectorised over all
+    segment-circle pairs in chunks of about `chunk_elems` pairs.
+
+    Args:
+        a: (S, 2) segment starts.
+        b: (S, 2) segment ends.
+        circles: (N, 3) circles ``x, y, R``; for a rover of radius ``rr`` among obstacles,
+            pass ``R = r + rr``.
+        tol: metres of penetration that are still accepted.
+        chunk_elems: pairs evaluated per numpy pass (memory bound).
+
+    Returns:
+        (S,) bool array, True where segment s hits some circle.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    circles = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
+    n_seg, n_circ = a.shape[0], circles.shape[0]
+    hits = np.zeros(n_seg, dtype=bool)
+    if n_seg == 0 or n_circ == 0:
+        return hits
+    cx, cy = circles[:, 0], circles[:, 1]
+    lim = circles[:, 2] - tol
+    lim2 = np.where(lim > 0, lim * lim, -1.0)  # a circle of radius <= tol is never hit
+    step = max(1, chunk_elems // n_circ)
+    for s0 in range(0, n_seg, step):
+        s1 = min(n_seg, s0 + step)
+        ax, ay = a[s0:s1, 0:1], a[s0:s1, 1:2]
+        dx, dy = b[s0:s1, 0:1] - ax, b[s0:s1, 1:2] - ay
+        den = dx * dx + dy * dy
+        px, py = cx[None, :] - ax, cy[None, :] - ay
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (px * dx + py * dy) / den
+        t = np.where(den > 0, np.clip(t, 0.0, 1.0), 0.0)
+        ex, ey = px - t * dx, py - t * dy
+        hits[s0:s1] = np.any(ex * ex + ey * ey < lim2[None, :], axis=1)
+    return hits
+
+
+def points_in_circles(
+    points: np.ndarray, circles: np.ndarray, tol: float = 1e-9, chunk_elems: int = 1 << 15
+) -> np.ndarray:
+    """Which points lie strictly inside at least one circle (deeper than `tol`).
+
+    Args:
+        points: (P, 2) points.
+        circles: (N, 3) circles ``x, y, R``.
+        tol: metres of penetration that are still accepted.
+        chunk_elems: point-circle pairs evaluated per numpy pass (memory bound).
+
+    Returns:
+        (P,) bool array.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    circles = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
+    n_pts, n_circ = points.shape[0], circles.shape[0]
+    inside = np.zeros(n_pts, dtype=bool)
+    if n_pts == 0 or n_circ == 0:
+        return inside
+    lim = circles[:, 2] - tol
+    lim2 = np.where(lim > 0, lim * lim, -1.0)
+    step = max(1, chunk_elems // n_circ)
+    for s0 in range(0, n_pts, step):
+        s1 = min(n_pts, s0 + step)
+        dx = points[s0:s1, 0:1] - circles[None, :, 0]
+        dy = points[s0:s1, 1:2] - circles[None, :, 1]
+        inside[s0:s1] = np.any(dx * dx + dy * dy < lim2[None, :], axis=1)
+    return inside
+
+
+def circumscribed_arc(
+    center: tuple[float, float] | np.ndarray,
+    radius: float,
+    start_angle: float,
+    sweep: float,
+    max_offset: float,
+    max_step: float = np.pi / 4,
+) -> np.ndarray:
+    """Interior vertices of a polygon circumscribed about a circular arc.
+
+    The arc runs from ``start_angle`` through the signed angle ``sweep`` (radians,
+    positive counter-clockwise). The arc is split into ``n`` equal steps ``Δ``; the polygon
+    edges are the tangent lines at the ``n + 1`` step angles and its interior vertices are
+    their intersections, at the mid-step angles and radius ``radius / cos(Δ / 2)``.
+    Preceded by the arc's start point and followed by its end point (both on the circle),
+    the polyline never enters the circle (each edge touches it) and stays within
+    ``radius / cos(Δ / 2) - radius <= max_offset`` of the arc.
+
+    Args:
+        center: (x, y) of the circle.
+        radius: circle radius (> 0).
+        start_angle: angle of the arc's start point about the centre, radians.
+        sweep: signed arc angle, radians.
+        max_offset: largest allowed radial excess of the vertices over `radius`, metres.
+        max_step: largest step angle Δ, radians (< π).
+
+    Returns:
+        (n, 2) interior vertices (empty when ``sweep == 0``).
+    """
+    theta = abs(float(sweep))
+    if theta == 0.0 or radius <= 0.0:
+        return np.empty((0, 2))
+    max_offset = max(float(max_offset), 1e-12)
+    # cos(Δ/2) = radius / (radius + max_offset), in a form that is stable for tiny offsets.
+    step = 2.0 * np.arctan(np.sqrt(max_offset * (2.0 * radius + max_offset)) / radius)
+    step = min(step, max_step)
+    n = max(1, int(np.ceil(theta / step - 1e-12)))
+    d = float(sweep) / n
+    ang = start_angle + d * (np.arange(n) + 0.5)
+    rv = radius / np.cos(0.5 * d)
+    return np.column_stack([center[0] + rv * np.cos(ang), center[1] + rv * np.sin(ang)])

@@ -1,0 +1,451 @@
+"""Run one benchmark episode and describe it as a frozen `EpisodeRecord`.
+
+An episode is fully named by ``(scenario, policy, seed)`` plus the `EpisodeSettings`
+(sensor, slip, other env keyword arguments, replanning rule, step limit). The map is the
+one ``env.reset(seed=seed)`` draws: `lunar_nav_env.terrain.make_field` is the first
+consumer of the episode's random stream, so the map of an episode depends on the scenario
+and the seed only, and every policy run with the same seed sees the same map (paired
+comparisons). The field's digest is recorded so that the pairing can be checked.
+
+Every column of a record except the wall-clock timings (`TIMING_FIELDS`) is a
+deterministic function of the episode's name and settings: the env and the policy are
+built fresh for each episode and draw from no global random state.
+
+Metrics (paper section IV-B, with our precise definitions):
+
+* ``success``: the rover centre reached the goal disc with no collision and no crater
+  contact (reachability R_s counts these).
+* ``reason``: why a failed episode failed, one of `FAILURE_REASONS`; ``raw_reason`` keeps
+  the finer cause (``"no_path"`` counts as ``"local_minimum"``, a planner-flagged or
+  walking-deadline ``"timeout"`` and the env's time-limit truncation count as ``"timeout"``).
+* ``planning_time_s``: T_c, the sum of the wall time of every planning call of the episode
+  (per call in ``plan_times_s``).
+* ``path_length_m``: M_s, the distance the rover walked (the env's odometry, slip included).
+* ``safety_m``: SF of eq. 20 for this episode: the mean, over the obstacles detected during
+  the episode, of the minimum distance from the walked trail (as a polyline) to the
+  obstacle's centre (the paper's ``||r_k - r_o^m||``, a centre distance).
+* ``min_clearance_m``: the smallest distance from the walked trail to the SURFACE of any
+  obstacle of the true map (rover centre to surface; the footprint's circumradius is 0.20 m).
+* ``planned_length_m``: the length of the first plan (from the start, with what the rover
+  knew there); NaN if that plan failed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+import zlib
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+#: Failure reasons of the table (a success has ``reason`` None).
+FAILURE_REASONS = ("collision", "crater", "local_minimum", "timeout", "out_of_bounds")
+#: Raw reasons and the failure reason each counts as.
+RAW_TO_REASON = {
+    "collision": "collision",
+    "crater": "crater",
+    "out_of_bounds": "out_of_bounds",
+    "local_minimum": "local_minimum",
+    "no_path": "local_minimum",
+    "planner_timeout": "timeout",
+    "deadline": "timeout",
+    "time_limit": "timeout",
+}
+#: Record columns that are wall-clock measurements (everything else is deterministic).
+TIMING_FIELDS = ("planning_time_s", "plan_times_s", "wall_time_s")
+#: Registered env id of each scenario.
+SCENARIO_ENV_IDS = {
+    "A": "LunarNav-A-v0",
+    "B": "LunarNav-B-v0",
+    "C": "LunarNav-C-v0",
+    "field": "LunarNavField-v0",
+}
+SB3_NOT_YET = "sb3 policies arrive with the agents issue"
+
+
+@dataclass(frozen=True)
+class EpisodeSettings:
+    """Everything besides (scenario, policy, seed) that an episode depends on.
+
+    Attributes:
+        sensor: the env's sensor mode (``"virtual"``, ``"camera"``, ``"oracle"``, ``"wide"``).
+        slip: the env's slip scale.
+        env_kwargs: other env keyword arguments as a JSON object string with sorted keys
+            (a string keeps the settings hashable and picklable).
+        replan: the planner adapter's replanning rule (``"new_obstacle"`` is the paper's).
+        max_episode_steps: the time limit in env steps; None keeps the registered limit.
+    """
+
+    sensor: str = "virtual"
+    slip: float = 1.0
+    env_kwargs: str = "{}"
+    replan: str = "new_obstacle"
+    max_episode_steps: int | None = None
+
+    @classmethod
+    def build(
+        cls,
+        sensor: str = "virtual",
+        slip: float = 1.0,
+        env_kwargs: dict[str, Any] | None = None,
+        replan: str = "new_obstacle",
+        max_episode_steps: int | None = None,
+    ) -> EpisodeSettings:
+        """Settings from a plain env-kwargs dict (serialised canonically)."""
+        kwargs = dict(env_kwargs or {})
+        clash = sorted(set(kwargs) & {"scenario", "sensor", "slip", "render_mode"})
+        if clash:
+            raise ValueError(f"env kwarg(s) {clash} have their own options; do not pass them")
+        return cls(sensor, float(slip), json.dumps(kwargs, sort_keys=True), replan, max_episode_steps)
+
+    @property
+    def env_kwargs_dict(self) -> dict[str, Any]:
+        return json.loads(self.env_kwargs)
+
+    def make_env(self, scenario: str):
+        """A fresh env for `scenario` with these settings (not yet reset)."""
+        import gymnasium as gym
+
+        import lunar_nav_env  # noqa: F401  (registers the ids)
+
+        if scenario not in SCENARIO_ENV_IDS:
+            raise ValueError(f"unknown scenario {scenario!r}; choose from {list(SCENARIO_ENV_IDS)}")
+        extra: dict[str, Any] = {}
+        if self.max_episode_steps is not None:
+            extra["max_episode_steps"] = int(self.max_episode_steps)
+        return gym.make(
+            SCENARIO_ENV_IDS[scenario],
+            sensor=self.sensor,
+            slip=self.slip,
+            **self.env_kwargs_dict,
+            **extra,
+        )
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """The outcome of one episode (SI units; see the module docstring for definitions)."""
+
+    scenario: str
+    policy: str
+    seed: int
+    success: bool
+    reason: str | None
+    raw_reason: str | None
+    env_status: str
+    steps: int
+    path_length_m: float
+    planned_length_m: float
+    planning_time_s: float
+    plan_times_s: tuple[float, ...]
+    n_plans: int
+    n_replans: int
+    n_potential_evals: int
+    n_expansions: int
+    safety_m: float
+    min_clearance_m: float
+    n_detected: int
+    goal_distance_m: float
+    final_x_m: float
+    final_y_m: float
+    n_obstacles: int
+    field_digest: str
+    wall_time_s: float
+    trail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), compare=False, repr=False)
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.scenario, self.policy, self.seed)
+
+    def deterministic_dict(self) -> dict[str, Any]:
+        """All columns except the wall-clock timings and the trail."""
+        d = self.to_dict()
+        for k in (*TIMING_FIELDS, "trail"):
+            d.pop(k)
+        return d
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python columns (the trail stays an array)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class MapRecord:
+    """One Monte Carlo map and its exact optimum (the visibility planner on the true map).
+
+    Attributes:
+        scenario, seed: the map's name.
+        field_digest: digest of the field (obstacles, kinds, start, goal, bounds).
+        n_obstacles, n_rocks, n_craters: obstacle counts.
+        optimal_length_m: shortest rover-centre path length from the start into the goal
+            disc, rover radius 0.20 m, every obstacle of the map known and not inflated
+            (exact arcs); NaN when the planner found no path.
+        optimal_status: the visibility planner's status.
+        optimal_time_s: its wall time (a measurement, not deterministic).
+        field_json: the whole field as JSON (obstacles, kinds, start, goal, goal radius,
+            bounds), so that plots need neither the terrain generator nor a rerun.
+    """
+
+    scenario: str
+    seed: int
+    field_digest: str
+    n_obstacles: int
+    n_rocks: int
+    n_craters: int
+    optimal_length_m: float
+    optimal_status: str
+    optimal_time_s: float
+    field_json: str = field(default="{}", compare=False, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_field(self) -> Any:
+        """The map as a `lunar_nav_env.Field`."""
+        from lunar_nav_env.field import Field
+
+        d = json.loads(self.field_json)
+        return Field(
+            np.asarray(d["obstacles"], dtype=np.float64).reshape(-1, 3),
+            np.asarray(d["kinds"], dtype="<U6"),
+            tuple(d["bounds"]),
+            tuple(d["start"]),
+            tuple(d["goal"]),
+            d["goal_radius_m"],
+            name=d.get("name", "custom"),
+        )
+
+
+def field_to_json(field_: Any) -> str:
+    """A `Field` as JSON (floats round-trip exactly through `repr`)."""
+    return json.dumps(
+        {
+            "obstacles": np.asarray(field_.obstacles).tolist(),
+            "kinds": field_.kinds.tolist(),
+            "bounds": list(field_.bounds),
+            "start": list(field_.start),
+            "goal": list(field_.goal),
+            "goal_radius_m": field_.goal_radius_m,
+            "name": field_.name,
+        }
+    )
+
+
+def field_digest(field_: Any) -> str:
+    """A short digest identifying a `Field` (obstacles, kinds, start, goal, bounds)."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(field_.obstacles, dtype=np.float64).tobytes())
+    h.update("|".join(field_.kinds.tolist()).encode())
+    h.update(np.array([*field_.start, *field_.goal, field_.goal_radius_m, *field_.bounds]).tobytes())
+    return h.hexdigest()[:16]
+
+
+def make_policy(name: str, env: Any, replan: str = "new_obstacle") -> Any:
+    """The policy called `name` for a reset `env`.
+
+    Args:
+        name: a key of `planners.PLANNERS` (a planner adapter), or ``"sb3:PATH"``.
+        env: the env, already reset (the adapter reads its goal radius and bounds).
+        replan: the adapter's replanning rule.
+
+    Raises:
+        ValueError: for an unknown name, and for ``sb3:`` policies (not available yet).
+    """
+    if name.startswith("sb3:"):
+        raise ValueError(SB3_NOT_YET)
+    from agents.planner_policy import PlannerPolicy
+    from planners import PLANNERS
+
+    if name not in PLANNERS:
+        raise ValueError(f"unknown policy {name!r}; choose from {sorted(PLANNERS)} (or sb3:PATH)")
+    return PlannerPolicy.for_env(env, name, replan=replan)
+
+
+def compute_map(scenario: str, seed: int, settings: EpisodeSettings) -> MapRecord:
+    """Draw the map of ``(scenario, seed)`` and compute its exact optimal length."""
+    from lunar_nav_env.rover import ROVER_RADIUS_M
+    from planners import PlanningProblem
+    from planners.visibility import VisibilityGraph
+
+    env = settings.make_env(scenario)
+    try:
+        env.reset(seed=int(seed))
+        fld = env.unwrapped.field
+    finally:
+        env.close()
+    problem = PlanningProblem(
+        start=fld.start[:2],
+        goal=fld.goal,
+        goal_radius=fld.goal_radius_m,
+        obstacles=fld.obstacles,
+        rover_radius=ROVER_RADIUS_M,
+        bounds=fld.bounds,
+    )
+    result = VisibilityGraph().plan(problem)
+    if result.success:
+        length = float(result.info.get("length_exact_m", result.length_m))
+    else:
+        length = math.nan
+    n_craters = int(np.count_nonzero(fld.is_crater))
+    return MapRecord(
+        scenario=scenario,
+        seed=int(seed),
+        field_digest=field_digest(fld),
+        n_obstacles=fld.n_obstacles,
+        n_rocks=fld.n_obstacles - n_craters,
+        n_craters=n_craters,
+        optimal_length_m=length,
+        optimal_status=result.status,
+        optimal_time_s=float(result.elapsed_s),
+        field_json=field_to_json(fld),
+    )
+
+
+def run_episode(scenario: str, policy: str, seed: int, settings: EpisodeSettings) -> EpisodeRecord:
+    """Run one episode to its end and measure it.
+
+    The loop follows SB3's predict contract. It stops when the env terminates (goal,
+    collision, crater, out of bounds) or truncates (time limit), or as soon as the policy
+    gives up (``policy.gave_up``: a planner failure or the walking deadline); a policy that
+    gave up is not stepped again.
+
+    Args:
+        scenario: ``"A"``, ``"B"``, ``"C"`` or ``"field"``.
+        policy: policy name (see `make_policy`).
+        seed: the episode seed (map, slip and sensor noise all follow from it).
+        settings: the env and adapter settings.
+
+    Returns:
+        The episode's record.
+    """
+    t0 = time.perf_counter()
+    env = settings.make_env(scenario)
+    try:
+        obs, info = env.reset(seed=int(seed))
+        u = env.unwrapped
+        fld = u.field
+        pol = make_policy(policy, env, settings.replan)
+        detected: set[int] = set(info["detected_ids"].tolist())
+        state = None
+        episode_start = True
+        terminated = truncated = False
+        steps = 0
+        while True:
+            action, state = pol.predict(obs, state, episode_start, deterministic=True)
+            episode_start = False
+            if getattr(pol, "gave_up", False):
+                break
+            obs, _, terminated, truncated, info = env.step(action)
+            steps += 1
+            detected.update(info["detected_ids"].tolist())
+            if terminated or truncated:
+                break
+        trail = np.asarray(u.trail, dtype=np.float64).reshape(-1, 2)
+        status = info["status"]
+        contacts = info["contacts"]
+    finally:
+        env.close()
+
+    success = status == "reached" and not contacts
+    plan_log = list(getattr(pol, "plan_log", []))
+    if success:
+        raw = None
+    elif status in ("collision", "crater", "out_of_bounds"):
+        raw = status
+    elif status == "reached":  # reached after touching something: not a success
+        raw = "crater" if all(fld.is_crater[i] for i in contacts) else "collision"
+    elif getattr(pol, "gave_up", False):
+        flag = pol.error_flag
+        if flag == "timeout":
+            planner_flag = bool(plan_log) and plan_log[-1].status == "timeout"
+            raw = "planner_timeout" if planner_flag else "deadline"
+        else:
+            raw = flag
+    elif truncated:
+        raw = "time_limit"
+    else:  # pragma: no cover - the loop only ends in the cases above
+        raw = "time_limit"
+    if raw is not None and raw not in RAW_TO_REASON:
+        raise RuntimeError(f"unexpected failure cause {raw!r} (policy {policy})")
+    reason = None if raw is None else RAW_TO_REASON[raw]
+
+    plan_times = tuple(float(r.elapsed_s) for r in plan_log)
+    first = plan_log[0] if plan_log else None
+    planned = float(first.path_length_m) if first is not None and first.status == "reached" else math.nan
+    safety, clearance = trail_metrics(trail, fld.obstacles, sorted(detected))
+    fx, fy = (float(v) for v in trail[-1])
+    gx, gy = fld.goal
+    return EpisodeRecord(
+        scenario=scenario,
+        policy=policy,
+        seed=int(seed),
+        success=bool(success),
+        reason=reason,
+        raw_reason=raw,
+        env_status=str(status),
+        steps=steps,
+        path_length_m=float(info["distance_m"]),
+        planned_length_m=planned,
+        planning_time_s=float(sum(plan_times)),
+        plan_times_s=plan_times,
+        n_plans=len(plan_log),
+        n_replans=max(len(plan_log) - 1, 0),
+        n_potential_evals=int(sum(r.n_potential_evals for r in plan_log)),
+        n_expansions=int(sum(r.n_expansions for r in plan_log)),
+        safety_m=safety,
+        min_clearance_m=clearance,
+        n_detected=len(detected),
+        goal_distance_m=math.hypot(gx - fx, gy - fy),
+        final_x_m=fx,
+        final_y_m=fy,
+        n_obstacles=fld.n_obstacles,
+        field_digest=field_digest(fld),
+        wall_time_s=time.perf_counter() - t0,
+        trail=trail,
+    )
+
+
+def trail_metrics(
+    trail: np.ndarray, obstacles: np.ndarray, detected: list[int]
+) -> tuple[float, float]:
+    """SF (eq. 20) and the minimum surface clearance of a walked trail.
+
+    Args:
+        trail: (T, 2) true rover positions (a polyline; one point is a degenerate segment).
+        obstacles: (N, 3) discs of the true map.
+        detected: indices of the obstacles detected during the episode.
+
+    Returns:
+        ``(safety_m, min_clearance_m)``: the mean over detected obstacles of the minimum
+        trail-to-centre distance (NaN when nothing was detected), and the minimum
+        trail-to-surface distance over all obstacles (inf when the map has none).
+    """
+    from planners.geometry import point_segment_distance
+
+    trail = np.asarray(trail, dtype=np.float64).reshape(-1, 2)
+    if trail.shape[0] == 1:
+        trail = np.vstack([trail, trail])
+    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    if obstacles.shape[0] == 0:
+        return (math.nan, math.inf)
+    # (S, N) segment-to-centre distances, minimised over the segments.
+    centre_dist = point_segment_distance(obstacles[:, :2], trail[:-1], trail[1:]).min(axis=0)
+    safety = float(centre_dist[detected].mean()) if detected else math.nan
+    clearance = float((centre_dist - obstacles[:, 2]).min())
+    return (safety, clearance)
+
+
+def encode_trail(trail: np.ndarray) -> bytes:
+    """Compress a (T, 2) trail for the store (float32, zlib)."""
+    return zlib.compress(np.ascontiguousarray(trail, dtype="<f4").tobytes(), 6)
+
+
+def decode_trail(blob: bytes | None) -> np.ndarray:
+    """Inverse of `encode_trail`."""
+    if not blob:
+        return np.zeros((0, 2))
+    return np.frombuffer(zlib.decompress(blob), dtype="<f4").astype(np.float64).reshape(-1, 2)

@@ -1,0 +1,270 @@
+"""Tune the open parameters of RAPF and CRBAPF* on TUNING maps only.
+
+Maps come from ``lunar_nav_env.terrain.make_field(scenario, np.random.default_rng(seed))``
+with seeds from ``--seed0`` (default 1_000_000, the tuning range 1_000_000-1_000_199;
+evaluation uses seeds 0-99_999, never tune on them). Each trial draws one parameter set
+(random search, or optuna's TPE with ``--optuna`` when it is installed), runs the planner
+on every map and prints one row: success per scenario, mean length ratio to the
+reference (the exact `VisibilityGraph` optimum; straight line to the goal disc if that
+planner is missing), median planning time and the score
+
+    score = mean success - 0.5 * (mean length ratio - 1) - 0.002 * median time [ms].
+
+Examples::
+
+    python scripts/tune_planners.py --planner rapf --trials 30 --maps 40
+    python scripts/tune_planners.py --planner crbapf_star --trials 20 --maps 20 --scenarios A C
+    python scripts/tune_planners.py --planner rapf --trials 0 --set step_m=0.15   # one config
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from planners.base import PlanningProblem  # noqa: E402
+from planners.crbapf_star import CRBAPFStar  # noqa: E402
+from planners.rapf import RAPF  # noqa: E402
+
+TUNING_SEEDS = range(1_000_000, 1_000_200)
+
+#: name -> (class, {parameter: ("log" | "lin" | "choice", low, high) or list of choices})
+SPACES = {
+    "rapf": (
+        RAPF,
+        {
+            "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
+            "mu_a": ("log", 2e-4, 5e-3),
+            "alpha_o": ("log", 0.005, 0.5),
+            "mu_o": ("log", 5.0, 200.0),
+            "rho_u_m": ("lin", 0.3, 1.0),
+            "artificial_alpha": ("log", 0.005, 0.3),
+            "artificial_mu": ("log", 0.5, 30.0),
+        },
+    ),
+    "crbapf_star": (
+        CRBAPFStar,
+        {
+            "n_bacteria": ("choice", [8, 12, 16]),
+            "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
+            "mu_a": ("log", 2e-4, 5e-3),
+            "alpha_o": ("log", 0.005, 0.5),
+            "mu_o": ("log", 5.0, 200.0),
+            "rho_u_m": ("lin", 0.3, 1.0),
+            "random_walk_steps": ("choice", [5, 10, 20, 40]),
+        },
+    ),
+}
+
+
+def load_problems(scenario: str, seeds: range) -> list[PlanningProblem]:
+    """Planning problems (all obstacles known) for the given scenario and seeds."""
+    try:
+        from lunar_nav_env.terrain import make_field
+    except ImportError:
+        print("# lunar_nav_env.terrain missing: stand-in random-disc maps", file=sys.stderr)
+        make_field = _stand_in_field
+    problems = []
+    for seed in seeds:
+        f = make_field(scenario, np.random.default_rng(seed))
+        problems.append(
+            PlanningProblem(
+                start=f.start[:2],
+                goal=f.goal,
+                goal_radius=f.goal_radius_m,
+                obstacles=f.obstacles,
+                bounds=f.bounds,
+            )
+        )
+    return problems
+
+
+def _stand_in_field(scenario: str, rng: np.random.Generator):
+    """Stand-in maps until `lunar_nav_env.terrain` exists: non-overlapping discs in
+    [5, 25]^2 of a 30 m map, craters 0.3-1.5 m and rocks 0.03-0.5 m in the paper's
+    Table III counts, start (2, 2), goal (28, 28) radius 0.5 m."""
+    from lunar_nav_env.field import Field
+
+    n_rocks, n_craters = {"A": (42, 38), "B": (88, 32), "C": (137, 24)}[scenario]
+    obs: list[tuple[float, float, float]] = []
+    kinds: list[str] = []
+    for kind, (lo, hi), n in (("crater", (0.3, 1.5), n_craters), ("rock", (0.03, 0.5), n_rocks)):
+        placed = 0
+        while placed < n:
+            r = float(rng.uniform(lo, hi))
+            x, y = (float(v) for v in rng.uniform(5.0, 25.0, 2))
+            if all(math.hypot(x - a, y - b) > r + c for a, b, c in obs):
+                obs.append((x, y, r))
+                kinds.append(kind)
+                placed += 1
+    return Field(
+        np.array(obs),
+        np.array(kinds),
+        (0.0, 0.0, 30.0, 30.0),
+        (2.0, 2.0, 0.0),
+        (28.0, 28.0),
+        0.5,
+        name=scenario,
+    )
+
+
+def reference_lengths(problems: list[PlanningProblem]) -> tuple[list[float], str]:
+    """Exact optimum lengths (VisibilityGraph), or straight-line lengths without it."""
+    try:
+        from planners.visibility import VisibilityGraph
+    except ImportError:
+        return [
+            math.hypot(p.goal[0] - p.start[0], p.goal[1] - p.start[1]) - p.goal_radius
+            for p in problems
+        ], "straight line"
+    vg = VisibilityGraph()
+    out = []
+    for p in problems:
+        r = vg.plan(p)
+        out.append(r.info.get("length_exact_m", r.length_m) if r.success else math.nan)
+    return out, "visibility graph"
+
+
+def sample(space: dict, rng: np.random.Generator) -> dict:
+    params = {}
+    for key, spec in space.items():
+        if spec[0] == "choice":
+            params[key] = spec[1][int(rng.integers(len(spec[1])))]
+        elif spec[0] == "log":
+            params[key] = float(math.exp(rng.uniform(math.log(spec[1]), math.log(spec[2]))))
+        else:
+            params[key] = float(rng.uniform(spec[1], spec[2]))
+    return params
+
+
+def evaluate(cls, params: dict, maps: dict) -> dict:
+    """Run one configuration on every map; per-scenario success, length ratio, time."""
+    planner = cls(**params)
+    out = {}
+    for scenario, (problems, refs) in maps.items():
+        succ, ratios, times, lms = [], [], [], []
+        for prob, ref in zip(problems, refs, strict=True):
+            r = planner.plan(prob)
+            succ.append(r.success)
+            times.append(r.elapsed_s * 1e3)
+            lms.append(len(r.info.get("local_minima", ())))
+            if r.success and math.isfinite(ref) and ref > 0:
+                ratios.append(r.length_m / ref)
+        out[scenario] = {
+            "success": float(np.mean(succ)),
+            "ratio": float(np.mean(ratios)) if ratios else math.nan,
+            "time_ms": float(statistics.median(times)),
+            "local_minima": float(np.mean(lms)),
+        }
+    return out
+
+
+def score(res: dict) -> float:
+    s = np.mean([v["success"] for v in res.values()])
+    ratio = np.nanmean([v["ratio"] for v in res.values()])
+    t = np.mean([v["time_ms"] for v in res.values()])
+    return float(s - 0.5 * (ratio - 1.0) - 0.002 * t) if math.isfinite(ratio) else -1.0
+
+
+def fmt_row(i, params, res, sc) -> str:
+    cells = " ".join(
+        f"{k}:{v['success'] * 100:5.1f}%/{v['ratio']:.3f}/{v['time_ms']:5.1f}ms/lm{v['local_minima']:.1f}"
+        for k, v in res.items()
+    )
+    ptxt = ", ".join(
+        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items()
+    )
+    return f"{i:3d} score={sc:+.4f} | {cells} | {ptxt}"
+
+
+def parse_set(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, _, val = item.partition("=")
+        out[key] = json.loads(val)
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--planner", choices=sorted(SPACES), default="rapf")
+    ap.add_argument("--scenarios", nargs="+", default=["A", "B", "C"])
+    ap.add_argument("--maps", type=int, default=30, help="maps per scenario")
+    ap.add_argument("--seed0", type=int, default=TUNING_SEEDS.start)
+    ap.add_argument("--trials", type=int, default=20, help="sampled configurations")
+    ap.add_argument("--search-seed", type=int, default=0, help="seed of the random search")
+    ap.add_argument("--optuna", action="store_true", help="use optuna TPE if installed")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON", help="fixed parameters")
+    args = ap.parse_args(argv)
+    seeds = range(args.seed0, args.seed0 + args.maps)
+    if seeds.start < TUNING_SEEDS.start or seeds.stop > TUNING_SEEDS.stop:
+        raise SystemExit(f"seeds {seeds} leave the tuning range {TUNING_SEEDS}")
+    cls, space = SPACES[args.planner]
+    fixed = parse_set(args.set)
+    space = {k: v for k, v in space.items() if k not in fixed}
+    maps = {}
+    for sc in args.scenarios:
+        problems = load_problems(sc, seeds)
+        refs, ref_name = reference_lengths(problems)
+        maps[sc] = (problems, refs)
+    print(
+        f"# {args.planner}: {len(seeds)} maps x {args.scenarios}, seeds {seeds.start}-"
+        f"{seeds.stop - 1}, reference {ref_name}"
+    )
+    print("# per scenario: success / mean length ratio / median time / mean local minima")
+    rows = []
+
+    def run(i: int, params: dict) -> float:
+        full = {**fixed, **params}
+        t0 = time.perf_counter()
+        res = evaluate(cls, full, maps)
+        sc = score(res)
+        rows.append((sc, i, full, res))
+        print(fmt_row(i, full, res, sc) + f"  [{time.perf_counter() - t0:.0f}s]", flush=True)
+        return sc
+
+    run(0, {})  # the defaults (plus --set)
+    use_optuna = False
+    if args.optuna:
+        try:
+            import optuna
+
+            use_optuna = True
+        except ImportError:
+            print("# optuna not installed: random search")
+    if use_optuna:
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+
+        def objective(trial):
+            params = {}
+            for key, spec in space.items():
+                if spec[0] == "choice":
+                    params[key] = trial.suggest_categorical(key, spec[1])
+                else:
+                    params[key] = trial.suggest_float(key, spec[1], spec[2], log=spec[0] == "log")
+            return run(trial.number + 1, params)
+
+        study = optuna.create_study(
+            direction="maximize", sampler=optuna.samplers.TPESampler(seed=args.search_seed)
+        )
+        study.optimize(objective, n_trials=args.trials)
+    else:
+        rng = np.random.default_rng(args.search_seed)
+        for i in range(1, args.trials + 1):
+            run(i, sample(space, rng))
+    print("# best five")
+    for sc, i, full, res in sorted(rows, key=lambda r: -r[0])[:5]:
+        print(fmt_row(i, full, res, sc))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""RAPF (paper Algorithm 1): bacteria geometry, the cup trap, statuses, regression floor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planners.base import PlanningProblem
+from planners.geometry import path_is_clear
+from planners.potentials import gaussian_total
+from planners.rapf import RAPF, min_wall_m
+
+
+def cup_obstacles(cx=15.0, cy=15.0, half=2.0, depth=2.5, r=0.3, spacing=0.55) -> np.ndarray:
+    """A U of touching rocks, back wall at x = cx, open towards -x."""
+    pts = [(cx, y) for y in np.arange(cy - half, cy + half + 1e-9, spacing)]
+    for x in np.arange(cx - depth, cx - 1e-9, spacing):
+        pts += [(x, cy - half), (x, cy + half)]
+    return np.array([(x, y, r) for x, y in pts])
+
+
+def cup_problem() -> PlanningProblem:
+    # start and goal on the cup's axis; the cup opens towards the start, away from the goal
+    return PlanningProblem((5.0, 15.0), (25.0, 15.0), 0.5, cup_obstacles())
+
+
+def ring_problem() -> PlanningProblem:
+    ang = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    ring = np.column_stack([10 + 1.2 * np.cos(ang), 10 + 1.2 * np.sin(ang), np.full(24, 0.2)])
+    return PlanningProblem((10.0, 10.0), (25.0, 25.0), 0.5, ring)
+
+
+def test_one_bacterium_on_robot_target_vector():
+    rng = np.random.default_rng(0)
+    planner = RAPF()
+    for _ in range(200):
+        x = rng.uniform(0, 30, 2)
+        goal = rng.uniform(0, 30, 2)
+        b = planner.bacteria(x, goal)
+        assert b.shape == (8, 2)
+        np.testing.assert_allclose(np.hypot(*(b - x).T), planner.step_m, rtol=1e-12)
+        u = (goal - x) / np.linalg.norm(goal - x)
+        v = (b[0] - x) / planner.step_m
+        assert abs(u[0] * v[1] - u[1] * v[0]) < 1e-12  # collinear
+        assert u @ v > 0.999999  # and pointing at the target
+        # the others are spaced by 2 pi / N_B around it
+        ang = np.sort(np.mod(np.arctan2(*(b - x)[:, ::-1].T) - math.atan2(u[1], u[0]), 2 * np.pi))
+        np.testing.assert_allclose(np.diff(ang), 2 * np.pi / 8, atol=1e-9)
+
+
+def test_free_space_goes_straight_and_counts_eq21():
+    prob = PlanningProblem((2.0, 2.0), (5.0, 2.0), 0.1, np.zeros((0, 3)))
+    r = RAPF(step_m=0.2).plan(prob)
+    assert r.success and r.status == "reached"
+    np.testing.assert_allclose(r.path[:, 1], 2.0)
+    steps = r.path.shape[0] - 1
+    assert steps == math.ceil((3.0 - 0.1) / 0.2 - 1e-9)
+    # Algorithm 1 computes N_B bacteria per step (eq. 21) plus J(start)
+    assert r.info["n_potential_evals_algorithm1"] == 1 + 8 * steps
+    # lazily, only the bacterium on the target vector is evaluated in free space
+    assert r.n_potential_evals == 1 + steps
+    assert r.elapsed_s > 0
+
+
+def test_cup_trap_escaped_with_artificial_obstacles():
+    prob = cup_problem()
+    r = RAPF().plan(prob)
+    assert r.success, r.info
+    assert path_is_clear(r.path, prob.obstacles, prob.rover_radius, prob.bounds)
+    assert len(r.info["local_minima"]) >= 1
+    assert r.info["artificial_obstacles"].shape == (len(r.info["local_minima"]), 3)
+    # the first local minimum lies inside the cup
+    lx, ly = r.info["local_minima"][0]
+    assert 12.5 < lx < 15.0 and 13.0 < ly < 17.0
+    # without the artificial-obstacle technique the same descent stops in the cup
+    plain = RAPF(max_local_minima=0).plan(prob)
+    assert not plain.success and plain.status == "local_minimum"
+    assert 12.5 < plain.path[-1, 0] < 15.0
+
+
+def test_every_step_lowers_the_potential_between_restarts():
+    prob = PlanningProblem((2, 2), (28, 28), 0.5, cup_obstacles(cx=14.0, cy=14.0))
+    planner = RAPF(max_local_minima=0)
+    r = planner.plan(prob)
+    p = planner.gaussian
+    j = gaussian_total(r.path, prob.goal, prob.obstacles, p)
+    assert np.all(np.diff(j) < 0)
+
+
+def test_enclosed_start_reports_a_status():
+    for planner in (RAPF(max_local_minima=40), RAPF(max_potential_evals=2000)):
+        r = planner.plan(ring_problem())
+        assert not r.success
+        assert r.status in ("local_minimum", "no_path")
+        assert r.path.shape[1] == 2
+
+
+def test_start_in_obstacle_is_no_path():
+    prob = PlanningProblem((10.0, 10.0), (20.0, 20.0), 0.5, np.array([[10.1, 10.0, 0.3]]))
+    r = RAPF().plan(prob)
+    assert r.status == "no_path" and not r.success
+
+
+def test_wall_is_raised_to_keep_segments_clear():
+    r = RAPF(rho_l_m=0.1, rho_u_m=0.4).plan(cup_problem())
+    assert r.info["rho_l_m"] >= min_wall_m(0.2, 0.2)
+    if r.success:
+        assert path_is_clear(r.path, cup_obstacles(), 0.2)
+
+
+def test_invalid_parameters_raise():
+    with pytest.raises(ValueError, match="step_m"):
+        RAPF(step_m=0.0)
+    with pytest.raises(ValueError, match="rho_u_m"):
+        RAPF(rho_l_m=0.5, rho_u_m=0.3)
+
+
+# Regression floor on tuning-disjoint seeds (tuning used 1_000_000-1_000_199).
+REGRESSION_SEEDS = range(2_000_000, 2_000_020)
+
+
+@pytest.mark.parametrize("scenario", ["A", "B", "C"])
+def test_regression_floor(scenario):
+    terrain = pytest.importorskip("lunar_nav_env.terrain")
+    planner = RAPF()
+    n_ok = 0
+    for seed in REGRESSION_SEEDS:
+        f = terrain.make_field(scenario, np.random.default_rng(seed))
+        prob = PlanningProblem(f.start[:2], f.goal, f.goal_radius_m, f.obstacles, bounds=f.bounds)
+        r = planner.plan(prob)
+        if r.success:
+            n_ok += 1
+            assert path_is_clear(r.path, f.obstacles, prob.rover_radius, f.bounds)
+            assert r.status == "reached"
+        else:
+            assert r.status in ("local_minimum", "no_path")
+    assert n_ok >= 19, f"{scenario}: {n_ok}/20"
