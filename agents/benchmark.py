@@ -214,14 +214,19 @@ def code_digest() -> str:
 
 # --------------------------------------------------------------------------- store
 
-_EPISODE_FLOATS = {
-    f.name for f in fields(EpisodeRecord) if f.type in ("float", float)
-}
+_EPISODE_FLOATS = {f.name for f in fields(EpisodeRecord) if f.type in ("float", float)}
 _MAP_FLOATS = {f.name for f in fields(MapRecord) if f.type in ("float", float)}
 _EPISODE_COLUMNS = [f.name for f in fields(EpisodeRecord)]
 _MAP_COLUMNS = [f.name for f in fields(MapRecord)]
-_SQL_TYPES = {"str": "TEXT", "str | None": "TEXT", "int": "INTEGER", "bool": "INTEGER",
-              "float": "REAL", "tuple[float, ...]": "TEXT", "np.ndarray": "BLOB"}
+_SQL_TYPES = {
+    "str": "TEXT",
+    "str | None": "TEXT",
+    "int": "INTEGER",
+    "bool": "INTEGER",
+    "float": "REAL",
+    "tuple[float, ...]": "TEXT",
+    "np.ndarray": "BLOB",
+}
 # MapRecord.field_json is stored zlib-compressed (a BLOB despite its str type).  # fmt: skip
 
 
@@ -491,9 +496,7 @@ def _run_ray(
     try:
         import ray
     except ImportError as e:
-        raise BenchmarkError(
-            "--backend ray needs Ray: pip install 'lunar-nav-env[dist]'"
-        ) from e
+        raise BenchmarkError("--backend ray needs Ray: pip install 'lunar-nav-env[dist]'") from e
     started = not ray.is_initialized()
     if started:
         kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}

@@ -7,8 +7,19 @@ package itself knows nothing of planners or agents).
 from __future__ import annotations
 
 import argparse
+import json
+import sqlite3
 import sys
 from pathlib import Path
+
+from agents.benchmark import (
+    DEFAULT_MAPS,
+    DEFAULT_POLICIES,
+    DEFAULT_SCENARIOS,
+    TUNING_SEED_START,
+    BenchmarkError,
+    default_jobs,
+)
 
 
 def _policy(name: str, env):
@@ -72,9 +83,107 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _csv_list(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _env_kwargs(pairs: list[str]) -> dict:
+    """``key=value`` pairs; values are JSON when they parse as JSON, else strings."""
+    out: dict = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--env-kwarg expects key=value, got {pair!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def _map_choice(text: str | None) -> tuple[str, int] | None:
+    if text is None:
+        return None
+    scenario, sep, seed = text.partition(":")
+    if not sep or not seed.strip().isdigit():
+        raise ValueError(f"--map expects SCENARIO:SEED (e.g. A:12), got {text!r}")
+    return (scenario.strip(), int(seed))
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    """Run (or resume) a benchmark, then write and print its report."""
+    from agents.benchmark import make_config, run_benchmark
+    from agents.report import table_iii_markdown, targets, write_report
+
+    config = make_config(
+        scenarios=_csv_list(args.scenarios),
+        policies=_csv_list(args.policies),
+        maps=args.maps,
+        first_seed=args.first_seed,
+        sensor=args.sensor,
+        slip=args.slip,
+        env_kwargs=_env_kwargs(args.env_kwarg),
+        replan=args.replan,
+        max_episode_steps=args.max_steps,
+    )
+    map_choice = _map_choice(args.map)
+    if (
+        config.first_seed + config.maps > TUNING_SEED_START
+        and config.first_seed < TUNING_SEED_START
+    ):
+        print(
+            f"lunar-nav: warning: seeds {config.first_seed}..{config.first_seed + config.maps - 1} "
+            f"overlap the tuning seeds ({TUNING_SEED_START}+)",
+            file=sys.stderr,
+        )
+    jobs = args.jobs if args.jobs is not None else default_jobs()
+    summary = run_benchmark(
+        config, args.out, jobs=jobs, backend=args.backend, address=args.address,
+        progress=not args.quiet,
+    )  # fmt: skip
+    print(
+        f"benchmark {args.out}: {summary.completed} tasks run, {summary.already_done} already "
+        f"stored, {summary.errors} errors, of {summary.total}; {summary.wall_s:.1f} s wall "
+        f"with {jobs} job(s) ({args.backend})"
+    )
+    report, written = write_report(args.out, map_choice, plots=not args.no_plots)
+    print()
+    print(table_iii_markdown(report))
+    print()
+    for desc, fig, ok in targets(report):
+        print(f"{'MET   ' if ok else ('MISSED' if ok is False else 'n/a   ')} {desc}: {fig}")
+    print("wrote " + ", ".join(str(p) for p in written))
+    if summary.errors:
+        print(
+            f"lunar-nav: error: {summary.errors} task(s) raised (see {args.out}/errors.log); "
+            "rerun the same command to retry them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Rebuild the table and plots of a benchmark directory from its store."""
+    from agents.report import table_iii_markdown, write_report
+
+    report, written = write_report(args.dir, _map_choice(args.map), plots=not args.no_plots)
+    print(table_iii_markdown(report))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage dump, no traceback)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lunar-nav", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="lunar-nav", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     demo = sub.add_parser("demo", help="roll out a policy on one map and save a GIF + PNG")
     demo.add_argument("--scenario", default="A", choices=["A", "B", "C", "field"])
     demo.add_argument("--seed", type=int, default=0)
@@ -87,6 +196,94 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--frame-every", type=int, default=5, help="keep every Nth frame")
     demo.add_argument("--out", default="out/demo.gif")
     demo.set_defaults(func=cmd_demo)
+
+    bench = sub.add_parser(
+        "benchmark",
+        help="run every policy on the same Monte Carlo maps and print the paper's Table III",
+        description="Run (or resume) a benchmark into DIR and write its report there. "
+        "With no arguments: a small run (a minute or so on 2 cores).",
+    )
+    bench.add_argument(
+        "--scenarios",
+        default=",".join(DEFAULT_SCENARIOS),
+        help="comma-separated: A, B, C, field (default A,B,C)",
+    )
+    bench.add_argument(
+        "--policies",
+        default=",".join(DEFAULT_POLICIES),
+        help="comma-separated planner names (default %(default)s)",
+    )
+    bench.add_argument(
+        "--maps",
+        type=int,
+        default=DEFAULT_MAPS,
+        help="maps per scenario (default %(default)s; the paper used 500)",
+    )
+    bench.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="seed of the first map; map i has seed first+i (default 0)",
+    )
+    bench.add_argument(
+        "--sensor", default="virtual", choices=["virtual", "camera", "oracle", "wide"]
+    )
+    bench.add_argument("--slip", type=float, default=1.0, help="slip scale (default 1.0)")
+    bench.add_argument(
+        "--env-kwarg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="other env keyword argument (JSON value), repeatable",
+    )
+    bench.add_argument(
+        "--replan",
+        default="new_obstacle",
+        choices=["new_obstacle", "blocked"],
+        help="replanning rule of every planner (default: the paper's, new_obstacle)",
+    )
+    bench.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        help="episode step limit (default: the registered one)",
+    )
+    bench.add_argument(
+        "--jobs", type=int, default=None, help="parallel workers (default: the CPUs available)"
+    )
+    bench.add_argument("--backend", default="joblib", choices=["joblib", "ray"])
+    bench.add_argument(
+        "--address",
+        default=None,
+        metavar="HOST:PORT",
+        help="Ray cluster address (default: start a local Ray)",
+    )
+    bench.add_argument(
+        "--out",
+        default="runs/benchmark",
+        metavar="DIR",
+        help="benchmark directory (default %(default)s)",
+    )
+    bench.add_argument(
+        "--map",
+        default=None,
+        metavar="SCENARIO:SEED",
+        help="map of the paths plot (default: one where the policies differ)",
+    )
+    bench.add_argument("--no-plots", action="store_true", help="write the tables only")
+    bench.add_argument("--quiet", action="store_true", help="no progress bar")
+    bench.set_defaults(func=cmd_benchmark)
+
+    rep = sub.add_parser("report", help="rebuild a benchmark's table and plots from its store")
+    rep.add_argument("dir", metavar="DIR")
+    rep.add_argument(
+        "--map",
+        default=None,
+        metavar="SCENARIO:SEED",
+        help="map of the paths plot (default: one where the policies differ)",
+    )
+    rep.add_argument("--no-plots", action="store_true", help="write the tables only")
+    rep.set_defaults(func=cmd_report)
     return parser
 
 
@@ -95,9 +292,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as e:
+    except (BenchmarkError, ValueError, OSError, sqlite3.Error) as e:
         print(f"lunar-nav: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(
+            "lunar-nav: interrupted; stored records are kept, rerun the same command to resume",
+            file=sys.stderr,
+        )
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -100,7 +100,9 @@ class EpisodeSettings:
         clash = sorted(set(kwargs) & {"scenario", "sensor", "slip", "render_mode"})
         if clash:
             raise ValueError(f"env kwarg(s) {clash} have their own options; do not pass them")
-        return cls(sensor, float(slip), json.dumps(kwargs, sort_keys=True), replan, max_episode_steps)
+        return cls(
+            sensor, float(slip), json.dumps(kwargs, sort_keys=True), replan, max_episode_steps
+        )
 
     @property
     def env_kwargs_dict(self) -> dict[str, Any]:
@@ -240,7 +242,9 @@ def field_digest(field_: Any) -> str:
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(field_.obstacles, dtype=np.float64).tobytes())
     h.update("|".join(field_.kinds.tolist()).encode())
-    h.update(np.array([*field_.start, *field_.goal, field_.goal_radius_m, *field_.bounds]).tobytes())
+    h.update(
+        np.array([*field_.start, *field_.goal, field_.goal_radius_m, *field_.bounds]).tobytes()
+    )
     return h.hexdigest()[:16]
 
 
@@ -265,31 +269,80 @@ def make_policy(name: str, env: Any, replan: str = "new_obstacle") -> Any:
     return PlannerPolicy.for_env(env, name, replan=replan)
 
 
-def compute_map(scenario: str, seed: int, settings: EpisodeSettings) -> MapRecord:
-    """Draw the map of ``(scenario, seed)`` and compute its exact optimal length."""
+def exact_optimum(fld: Any, rover_radius_m: float | None = None) -> tuple[float, str, int]:
+    """Exact shortest rover-centre path length into the goal disc of a field, all obstacles known.
+
+    The `planners.visibility.VisibilityGraph` planner is run on a subset of the obstacles
+    first, which gives the same optimum at a fraction of the cost. Every point ``p`` of a
+    path of length ``L`` from ``s`` ending on the goal disc (centre ``g``, radius ``r_g``)
+    has ``|p - s| + |p - g| <= L + r_g``; an obstacle circle (inflated by the rover radius)
+    whose points all have ``|p - s| + |p - g| > B`` cannot touch such a path when
+    ``L + r_g <= B`` (tested conservatively by ``|c - s| + |c - g| - 2 R > B``). So if the
+    optimum among the obstacles kept for a bound ``B`` satisfies ``L + r_g <= B``, it is a
+    feasible path of the full map no longer than the full optimum, hence the full optimum.
+    The returned polyline is also checked against every obstacle. Otherwise ``B`` grows,
+    and the last resort is the full map.
+
+    Args:
+        fld: a `lunar_nav_env.Field`.
+        rover_radius_m: rover radius; default the env's (0.20 m).
+
+    Returns:
+        ``(length_m, status, n_obstacles_used)``; length NaN when no path exists.
+    """
     from lunar_nav_env.rover import ROVER_RADIUS_M
     from planners import PlanningProblem
+    from planners.geometry import path_is_clear
     from planners.visibility import VisibilityGraph
 
+    rr = ROVER_RADIUS_M if rover_radius_m is None else float(rover_radius_m)
+    start = np.asarray(fld.start[:2], dtype=np.float64)
+    goal = np.asarray(fld.goal, dtype=np.float64)
+    rg = float(fld.goal_radius_m)
+    obs = np.asarray(fld.obstacles, dtype=np.float64).reshape(-1, 3)
+    planner = VisibilityGraph()
+
+    def solve(subset: np.ndarray):
+        problem = PlanningProblem(
+            start=tuple(start), goal=tuple(goal), goal_radius=rg, obstacles=subset,
+            rover_radius=rr, bounds=fld.bounds,
+        )  # fmt: skip
+        res = planner.plan(problem)
+        length = float(res.info.get("length_exact_m", res.length_m)) if res.success else math.nan
+        return res, length
+
+    d_sg = float(np.hypot(*(goal - start)))
+    foci = np.hypot(obs[:, 0] - start[0], obs[:, 1] - start[1]) + np.hypot(
+        obs[:, 0] - goal[0], obs[:, 1] - goal[1]
+    )
+    reach = foci - 2.0 * (obs[:, 2] + rr) - 1e-6
+    for factor in (1.01, 1.02, 1.05, 1.15):
+        bound = factor * d_sg + rg
+        subset = obs[reach <= bound]
+        if subset.shape[0] == obs.shape[0]:
+            break
+        res, length = solve(subset)
+        if (
+            res.success
+            and length + rg <= bound - 1e-9
+            and path_is_clear(res.path, obs, rr, fld.bounds)
+        ):
+            return (length, res.status, int(subset.shape[0]))
+    res, length = solve(obs)
+    return (length, res.status, int(obs.shape[0]))
+
+
+def compute_map(scenario: str, seed: int, settings: EpisodeSettings) -> MapRecord:
+    """Draw the map of ``(scenario, seed)`` and compute its exact optimal length."""
     env = settings.make_env(scenario)
     try:
         env.reset(seed=int(seed))
         fld = env.unwrapped.field
     finally:
         env.close()
-    problem = PlanningProblem(
-        start=fld.start[:2],
-        goal=fld.goal,
-        goal_radius=fld.goal_radius_m,
-        obstacles=fld.obstacles,
-        rover_radius=ROVER_RADIUS_M,
-        bounds=fld.bounds,
-    )
-    result = VisibilityGraph().plan(problem)
-    if result.success:
-        length = float(result.info.get("length_exact_m", result.length_m))
-    else:
-        length = math.nan
+    t0 = time.perf_counter()
+    length, status, _ = exact_optimum(fld)
+    elapsed = time.perf_counter() - t0
     n_craters = int(np.count_nonzero(fld.is_crater))
     return MapRecord(
         scenario=scenario,
@@ -299,8 +352,8 @@ def compute_map(scenario: str, seed: int, settings: EpisodeSettings) -> MapRecor
         n_rocks=fld.n_obstacles - n_craters,
         n_craters=n_craters,
         optimal_length_m=length,
-        optimal_status=result.status,
-        optimal_time_s=float(result.elapsed_s),
+        optimal_status=status,
+        optimal_time_s=elapsed,
         field_json=field_to_json(fld),
     )
 
@@ -375,7 +428,9 @@ def run_episode(scenario: str, policy: str, seed: int, settings: EpisodeSettings
 
     plan_times = tuple(float(r.elapsed_s) for r in plan_log)
     first = plan_log[0] if plan_log else None
-    planned = float(first.path_length_m) if first is not None and first.status == "reached" else math.nan
+    planned = (
+        float(first.path_length_m) if first is not None and first.status == "reached" else math.nan
+    )
     safety, clearance = trail_metrics(trail, fld.obstacles, sorted(detected))
     fx, fy = (float(v) for v in trail[-1])
     gx, gy = fld.goal

@@ -15,8 +15,11 @@ This is the one place where a planner meets observations. Each step it
    ``turn_in_place_rad`` it turns in place, otherwise it walks at full speed while steering.
 
 Planning uses the remembered discs inflated by ``safety_margin_m`` (slip and sensor noise),
-the rover radius 0.20 m, and a goal disc shrunk by ``goal_inset_m`` so that the walked path
-really ends inside the goal.
+the rover radius 0.20 m, map bounds inset by the rover radius and the margin (the planners
+bound the rover centre, the map edge bounds the footprint), and a goal disc shrunk by
+``goal_inset_m`` so that the walked path really ends inside the goal. If a planning call
+fails with the margin, it is repeated once without it (a gap can be wide enough for the
+rover but not for the rover plus two margins); both calls are logged and timed.
 
 Execution safeguard (the paper's): after each plan, the time to walk it is estimated from
 the path length at full speed plus the turning time at the full turn rate, with a 100 %
@@ -37,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lunar_nav_env.rover import ROVER_RADIUS_M
-from planners import PlanningProblem, make_planner
+from planners import PlanningProblem, PlanResult, make_planner
 from planners.base import Planner
 from planners.geometry import first_blocked_segment, point_segment_distance
 
@@ -236,10 +239,30 @@ class PlannerPolicy:
             added = True
         return added
 
-    def _planning_obstacles(self) -> np.ndarray:
+    def _planning_obstacles(
+        self, x: float | None = None, y: float | None = None, margin_m: float | None = None
+    ) -> np.ndarray:
+        """Remembered discs inflated by the safety margin (default `safety_margin_m`).
+
+        Given the rover position, the margin of an obstacle is cut back where it would put
+        the rover's own disc inside the inflated obstacle (slip or a noisy sighting can
+        bring the rover closer than the margin); a planner would otherwise see its start in
+        collision and report no path while the rover is in fact clear.
+        """
+        margin = self.safety_margin_m if margin_m is None else margin_m
         obs = self.memory.copy()
-        obs[:, 2] += self.safety_margin_m
+        obs[:, 2] += margin
+        if x is not None and obs.shape[0]:
+            room = np.hypot(obs[:, 0] - x, obs[:, 1] - y) - ROVER_RADIUS_M - 1e-3
+            obs[:, 2] = np.maximum(np.minimum(obs[:, 2], room), self.memory[:, 2])
         return obs
+
+    def _planning_bounds(self, margin_m: float) -> tuple[float, float, float, float]:
+        # The planners keep the rover *centre* inside their bounds; the map edge is for the
+        # whole footprint, so plan inside bounds inset by the rover radius and the margin.
+        inset = ROVER_RADIUS_M + margin_m
+        x0, y0, x1, y1 = self.bounds
+        return (x0 + inset, y0 + inset, x1 - inset, y1 - inset)
 
     def _needs_plan(self, added: bool, x: float, y: float) -> bool:
         if self.path is None:
@@ -258,14 +281,30 @@ class PlannerPolicy:
         return False
 
     def _plan(self, x: float, y: float, th: float) -> None:
+        # With the safety margin first; if that closes every passage (a gap narrower than
+        # the rover plus two margins), once more without it, as a cautious driver would.
+        margins = (self.safety_margin_m, 0.0) if self.safety_margin_m > 0 else (0.0,)
+        for margin in margins:
+            result = self._plan_once(x, y, margin)
+            if result.success:
+                break
+        if not result.success:
+            self.error_flag = result.status
+            self.path = None
+            return
+        self.path = np.asarray(result.path, dtype=np.float64)
+        self._target_idx = 1 if self.path.shape[0] > 1 else 0
+        self._deadline_step = self.step_count + self.time_margin * self._walk_time_steps(th)
+
+    def _plan_once(self, x: float, y: float, margin_m: float) -> PlanResult:
         gx, gy = self.goal_xy
         problem = PlanningProblem(
             start=(x, y),
             goal=(gx, gy),
             goal_radius=self.goal_radius_m - self.goal_inset_m,
-            obstacles=self._planning_obstacles(),
+            obstacles=self._planning_obstacles(x, y, margin_m),
             rover_radius=ROVER_RADIUS_M,
-            bounds=self.bounds,
+            bounds=self._planning_bounds(margin_m),
         )
         result = self.planner.plan(problem)
         self.plan_log.append(
@@ -280,13 +319,7 @@ class PlannerPolicy:
                 path=result.path,
             )
         )
-        if not result.success:
-            self.error_flag = result.status
-            self.path = None
-            return
-        self.path = np.asarray(result.path, dtype=np.float64)
-        self._target_idx = 1 if self.path.shape[0] > 1 else 0
-        self._deadline_step = self.step_count + self.time_margin * self._walk_time_steps(th)
+        return result
 
     def _walk_time_steps(self, heading: float) -> float:
         """Steps needed to walk the current path at full speed, turning in place at corners."""

@@ -107,7 +107,9 @@ class McNemarResult:
     p_value: float
 
 
-def mcnemar_exact(x: Sequence[bool] | Iterable[bool], y: Sequence[bool] | Iterable[bool]) -> McNemarResult:
+def mcnemar_exact(
+    x: Sequence[bool] | Iterable[bool], y: Sequence[bool] | Iterable[bool]
+) -> McNemarResult:
     """Exact McNemar test on paired binary outcomes.
 
     Args:

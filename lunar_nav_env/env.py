@@ -13,14 +13,14 @@ from gymnasium import spaces
 
 from lunar_nav_env.config import LunarNavConfig
 from lunar_nav_env.field import CRATER, ROCK, Field
-from lunar_nav_env.rover import ROVER_RADIUS_M, SlipModel, make_rover_body
+from lunar_nav_env.rover import FOOTPRINT_POLYGONS, ROVER_RADIUS_M, SlipModel, make_rover_body
 from lunar_nav_env.sensing import CameraNoise, visible_obstacles, wrap_angle
 from lunar_nav_env.terrain import SCENARIOS, field_from_options, make_field
 
-#: Shape-filter categories: obstacles and the rover never query themselves.
+#: Shape-filter categories. Obstacles keep pymunk's default filter (all categories), the
+#: rover is in its own category, and queries for obstacles mask it out.
 _OBSTACLE_CATEGORY = 0b01
 _ROVER_CATEGORY = 0b10
-_OBSTACLE_FILTER = pymunk.ShapeFilter(categories=_OBSTACLE_CATEGORY)
 _ROVER_FILTER = pymunk.ShapeFilter(categories=_ROVER_CATEGORY, mask=_OBSTACLE_CATEGORY)
 _QUERY_OBSTACLES = pymunk.ShapeFilter(mask=_OBSTACLE_CATEGORY)
 
@@ -28,6 +28,8 @@ _QUERY_OBSTACLES = pymunk.ShapeFilter(mask=_OBSTACLE_CATEGORY)
 MAX_OBSTACLE_RADIUS_M = 5.0
 #: Margin around the map in which the believed pose may lie (m).
 POSE_MARGIN_M = 1.0
+
+FOOTPRINT_VERTICES = tuple(v for poly in FOOTPRINT_POLYGONS for v in poly)
 
 STATUSES = ("running", "reached", "collision", "crater", "out_of_bounds")
 RESET_OPTION_KEYS = ("field", "obstacles", "kinds", "start", "goal", "goal_radius", "bounds")
@@ -237,14 +239,15 @@ class LunarNavEnv(gym.Env):
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         static = space.static_body
-        shapes = []
-        for i, ((ox, oy, r), kind) in enumerate(zip(field.obstacles, field.kinds, strict=True)):
-            shape = pymunk.Circle(static, float(r), (float(ox), float(oy)))
-            shape.sensor = kind == CRATER
-            shape.filter = _OBSTACLE_FILTER
-            shape.obstacle_index = i
-            shapes.append(shape)
+        # Shapes are added in obstacle order (pymunk results depend on insertion order).
+        # Attribute writes on pymunk shapes are slow, so only craters get one (sensor) and
+        # the obstacle index is kept in a dict rather than on the shape.
+        shapes = [pymunk.Circle(static, r, (ox, oy)) for ox, oy, r in field.obstacles.tolist()]
+        for shape, kind in zip(shapes, field.kinds.tolist(), strict=True):
+            if kind == CRATER:
+                shape.sensor = True
         space.add(*shapes)
+        self._shape_index = {shape: i for i, shape in enumerate(shapes)}
         self._body, self._rover_shapes = make_rover_body(space, field.start, _ROVER_FILTER)
         self.space = space
         self._obstacles = field.obstacles
@@ -279,11 +282,13 @@ class LunarNavEnv(gym.Env):
         body = self._body
         space = self.space
         dt = self._dt_sub
-        # Kinematic body: pymunk integrates p += v dt, a += w dt. The velocity is re-aimed
-        # along the current heading at every substep (a piecewise-straight arc). Pose is
-        # mirrored here with the same arithmetic for the cheap per-substep checks, because
-        # pymunk's attribute access is slow; the true pose is read back once at the end.
-        body.angular_velocity = omega
+        # Kinematic body: pymunk integrates p += v dt, a += w dt, with the velocity re-aimed
+        # along the current heading at every substep (a piecewise-straight arc). The same
+        # arithmetic is mirrored here for the cheap per-substep checks (pymunk's attribute
+        # access is slow). Broad phase once per step: if no obstacle lies within the
+        # circumscribed radius plus this step's travel, no substep can touch one, so the
+        # substeps are integrated here and the body is placed once at the end; otherwise
+        # pymunk steps the body and the footprint is queried after every substep.
         heading = body.angle
         x, y = body.position
         step_heading = omega * dt
@@ -291,17 +296,18 @@ class LunarNavEnv(gym.Env):
         gx, gy = self._goal
         goal_r = self._goal_r
         ix0, iy0, ix1, iy1 = self._inner_bounds
-        # Broad phase once per step: if nothing lies within the circumscribed radius plus this
-        # step's travel, no substep can touch anything and the exact queries are skipped.
         reach_m = self.rover_radius_m + speed_m * cfg.n_substeps + 1e-6
         near = bool(space.point_query((x, y), reach_m, _QUERY_OBSTACLES))
+        if near:
+            body.angular_velocity = omega
         status = "running"
         substeps = 0
         for _ in range(cfg.n_substeps):
             c, s = math.cos(heading), math.sin(heading)
             vx, vy = v_body * c - v_lat * s, v_body * s + v_lat * c
-            body.velocity = (vx, vy)
-            space.step(dt)
+            if near:
+                body.velocity = (vx, vy)
+                space.step(dt)
             substeps += 1
             x += vx * dt
             y += vy * dt
@@ -310,15 +316,20 @@ class LunarNavEnv(gym.Env):
                 status = self._check_contacts()
                 if status != "running":
                     break
-            if not (ix0 <= x <= ix1 and iy0 <= y <= iy1) and self._outside_map():
+            if not (ix0 <= x <= ix1 and iy0 <= y <= iy1) and self._outside_map(x, y, heading):
                 status = "out_of_bounds"
                 break
             if math.hypot(gx - x, gy - y) <= goal_r:
                 status = "reached"
                 break
         self._distance_m += speed_m * substeps
-        x, y = body.position
-        self._pose = (x, y, wrap_angle(body.angle))
+        if near:
+            x, y = body.position
+            heading = body.angle
+        else:
+            body.position = (x, y)
+            body.angle = heading
+        self._pose = (x, y, wrap_angle(heading))
         self._trail.append((x, y))
         self._steps += 1
         self._status = status
@@ -358,10 +369,10 @@ class LunarNavEnv(gym.Env):
                 / (cfg.max_turn_rate_radps * cfg.decision_period_s),
             )
             return fwd, sign * turn_frac
-        a = np.asarray(action, dtype=np.float64)
+        a = np.asarray(action)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) [forward, turn], got shape {a.shape}")
-        f, t = float(a[0]), float(a[1])
+        f, t = (float(v) for v in a.tolist())
         if not (math.isfinite(f) and math.isfinite(t)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return min(max(f, -1.0), 1.0), min(max(t, -1.0), 1.0)
@@ -371,7 +382,7 @@ class LunarNavEnv(gym.Env):
         crater = False
         for shape in self._rover_shapes:
             for hit in space.shape_query(shape):
-                idx = hit.shape.obstacle_index
+                idx = self._shape_index[hit.shape]
                 if idx not in self._contacts:
                     self._contacts.append(idx)
                 if not self._is_crater[idx]:
@@ -379,11 +390,13 @@ class LunarNavEnv(gym.Env):
                 crater = True
         return "crater" if crater else "running"
 
-    def _outside_map(self) -> bool:
+    def _outside_map(self, x: float, y: float, heading: float) -> bool:
+        """True if any footprint vertex lies outside the field bounds."""
         x0, y0, x1, y1 = self.field.bounds
-        for shape in self._rover_shapes:
-            bb = shape.cache_bb()
-            if bb.left < x0 or bb.bottom < y0 or bb.right > x1 or bb.top > y1:
+        c, s = math.cos(heading), math.sin(heading)
+        for px, py in FOOTPRINT_VERTICES:
+            wx, wy = x + c * px - s * py, y + s * px + c * py
+            if not (x0 <= wx <= x1 and y0 <= wy <= y1):
                 return True
         return False
 
@@ -417,9 +430,9 @@ class LunarNavEnv(gym.Env):
                         obs[order, 2].tolist(), strict=True)
                 )  # fmt: skip
             return
+        index = self._shape_index
         candidates = [
-            q.shape.obstacle_index
-            for q in self.space.point_query((x, y), self._range_m, _QUERY_OBSTACLES)
+            index[q.shape] for q in self.space.point_query((x, y), self._range_m, _QUERY_OBSTACLES)
         ]
         seen = visible_obstacles(
             self._obstacle_list, self._occludes, candidates, self._pose, self._range_m,

@@ -26,9 +26,8 @@ Scenarios A, B, C (paper Table II)
 ----------------------------------
 30 x 30 m map, bounds ``(0, 0, 30, 30)``; obstacles fully inside ``[5, 25]^2``; rocks +
 craters 42 + 38 (A), 88 + 32 (B), 137 + 24 (C). Rocks cover exactly 1.8 % and craters
-exactly 11 % of the 400 m^2 placement square in every map. (The paper's text says 15 % of
-craters once; the sentence introducing Table II and the rest of the paper say 11 %, which
-is used here.) Start ``(2, 2)`` facing ``pi/4``, goal disc centre ``(28, 28)``, radius
+exactly 11 % of the 400 m^2 placement square in every map. (The paper first says craters
+cover 15 %, then, a few lines later, ``A_crater = 11 %``; 11 % is used here.) Start ``(2, 2)`` facing ``pi/4``, goal disc centre ``(28, 28)``, radius
 0.5 m.
 
 Counts and coverages together are not one Golombek law (the law gives ~179 rocks for
@@ -36,7 +35,7 @@ Counts and coverages together are not one Golombek law (the law gives ~179 rocks
 
 1. *Law.* Number density ``n(D) ∝ exp(-q D) / D^2`` on ``[d_min, d_max]``: rocks
    ``[0.065, 3.0] m`` (``d_min = D_CRIT_M``), craters ``[0.3, 5.0] m``.
-2. *Shape parameter.* ``q`` is solved (bisection, once per law, cached) so that
+2. *Shape parameter.* ``q`` is solved (regula falsi, once per law, cached) so that
    ``count * E[pi D^2 / 4]`` equals the coverage area. Resulting ``q`` [1/m]: rocks
    A -0.086, B 0.566, C 1.121; craters A 0.010, B -0.086, C -0.236. A negative ``q``
    means the count is small for the coverage; every value satisfies ``q > -2 / d_max``,
@@ -66,10 +65,12 @@ and ``n_craters``), ``round(n / 4)`` of them craters. Sizes come from the paper'
 
 Reachability guarantee: every obstacle keeps at least ``min_gap_m = 0.45 m`` of free
 ground to every other obstacle and to every wall, and at least ``clear_radius_m = 0.6 m``
-to the start and goal points. Grown by the 0.20 m rover radius, the obstacles are then
-pairwise disjoint discs that touch neither each other nor the (shrunk) walls, and the
-complement of such discs in a rectangle is connected: a 0.20 m rover can always drive from
-start to goal.
+to the start and goal points. The rover centre (radius 0.20 m) may go anywhere in the map
+shrunk by 0.20 m outside the obstacles grown by 0.20 m. The grown discs are pairwise
+disjoint (>= 0.05 m apart) and lie strictly inside the shrunk map (>= 0.25 m from its
+edges), and a rectangle minus such discs is connected; start and goal are in it (0.6 m >
+0.20 m from obstacles, 0.5 m from the walls). So a 0.20 m rover can always drive from start
+to goal (also checked by a flood fill in the tests).
 
 Placement: random centres, then projection of all violated constraints (over-relaxed
 Jacobi sweeps, vectorised). With the law's sizes 16 such obstacles rarely fit in 3 x 4 m
@@ -128,7 +129,8 @@ def exp1(z: float | np.ndarray) -> float | np.ndarray:
 
     Power series ``-γ - ln z - Σ (-z)^k / (k k!)`` for ``z <= 1``, and the continued
     fraction of Numerical Recipes (``expint``, evaluated by the modified Lentz method) for
-    ``z > 1``; relative error below 1e-14 on ``[1e-4, 50]``. ``E1(z) = -Ei(-z)``.
+    ``z > 1``; relative error ~2e-14 on ``[1e-4, 50]`` (against ``scipy.special.exp1``).
+    ``E1(z) = -Ei(-z)``.
 
     Args:
         z: positive real argument(s).
@@ -314,6 +316,12 @@ class SizeLaw:
     d_min_m: float
     d_max_m: float
     q_per_m: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.d_max_m) and 0 < self.d_min_m < self.d_max_m):
+            raise ValueError(f"need 0 < d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}")
+        if not np.isfinite(self.q_per_m):
+            raise ValueError(f"q_per_m must be finite, got {self.q_per_m!r}")
 
     def mean_area_m2(self) -> float:
         """Expected area ``E[pi D^2 / 4]`` of one disc under the sampling table [m^2]."""
@@ -642,8 +650,9 @@ def _place_disjoint(
         need = radii_desc[k] + radii_desc[:k]
         for _ in range(_PLACEMENT_MAX_BATCHES):
             ok = (np.abs(c[:, None] - placed[:k]) >= need).all(axis=1)
-            if ok.any():
-                placed[k] = c[ok.argmax()]
+            j = int(ok.argmax())
+            if ok[j]:
+                placed[k] = c[j]
                 break
             v = rng.random((2, _PLACEMENT_BATCH))
             c = (x0 + radii_desc[k] + v[0] * span_x[k]) + 1j * (
@@ -719,7 +728,7 @@ def _relax_spaced(
     zneed = r[:, None] + (clear + 2 * m)
     for _ in range(iters):
         dif = c[:, None, :] - c[None, :, :]
-        dist = np.sqrt(np.einsum("ijk,ijk->ij", dif, dif))
+        dist = np.maximum(np.sqrt(np.einsum("ijk,ijk->ij", dif, dif)), 1e-12)
         np.fill_diagonal(dist, 1.0)
         viol = np.maximum(need - dist, 0.0)
         zd = c[:, None, :] - clear_pts[None, :, :]

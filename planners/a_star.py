@@ -21,6 +21,10 @@ OCTILE_OVER_EUCLID = math.sqrt(4.0 - 2.0 * SQRT2)
 #: Slack, in metres, added to every inflation so that float rounding never lets a segment
 #: between free cell centres touch an obstacle closer than the exact check's tolerance.
 _SLACK_M = 1e-9
+#: f values are compared in units of 1 µm, so that rounding noise in sums of 0.1 and
+#: 0.1·sqrt(2) does not defeat the tie-break on g (the result is optimal on the grid to
+#: within 1 µm).
+_KEY_PER_M = 1e6
 
 
 class AStar(Planner):
@@ -45,21 +49,23 @@ class AStar(Planner):
     cost ``sqrt(2) · resolution_m``. A diagonal move is allowed only if both orthogonally
     adjacent cells it passes between are free (no corner cutting).
 
-    Start and goal. The start point is joined to every free cell in a small window
-    around it (3×3, widened up to 33×33 if needed) whose centre it reaches by a clear
-    straight segment, at the segment's length, so a start whose own cell is blocked by
-    discretisation still plans. The goal set is every free cell whose centre lies in the
-    goal disc; if there is none (a goal disc smaller than a cell, or mostly covered by
-    inflated obstacles), free cells near the disc that reach its boundary by a clear
-    segment towards the goal centre finish with that segment, at its length.
+    Start and goal. The start point is joined to the centre of its own cell by a straight
+    segment. If that cell is blocked by the discretisation (or the segment is not clear),
+    it is joined instead to every free cell in a window around it (3×3, widened up to
+    33×33 if needed) whose centre it reaches by a clear segment, at the segment's length.
+    The goal set is every free cell whose centre lies in the goal disc; if there is none
+    (a goal disc smaller than a cell, or mostly covered by inflated obstacles), free cells
+    within 2.5 cells of the disc that reach its boundary by a clear segment towards the
+    goal centre finish with that segment, at its length.
 
     Search. Binary heap (`heapq`) with lazy deletion, flat cell indices on a grid padded by
     one blocked cell, closed set in a bytearray. Heuristic: octile distance to the goal
     centre minus ``OCTILE_OVER_EUCLID · goal_radius`` (clipped at 0), admissible and
     consistent for the goal set; in the fallback goal mode the octile distance is scaled
     by ``1 / OCTILE_OVER_EUCLID`` so that it stays below the finishing segments. Ties in
-    f are broken towards larger g. The search stops when the goal set is popped
-    ("reached") or the open list empties ("no_path").
+    f (compared to 1 µm) are broken towards larger g. The search stops when the goal set
+    is popped ("reached") or the open list empties ("no_path"). ``n_expansions`` counts
+    the cells closed.
 
     Path. Start point, then cell centres, ending at a centre in the goal disc (or at the
     goal-boundary point of a fallback finishing segment). With ``smooth=True`` the polyline
@@ -179,7 +185,7 @@ class AStar(Planner):
         si = int(math.floor((start[0] - x0) / h)) + 1
         sj = int(math.floor((start[1] - y0) / h)) + 1
         seeds: list[tuple[int, float]] = []
-        for half in (1, 2, 4, 8, 16):
+        for half in (0, 1, 2, 4, 8, 16):
             ii = np.arange(max(1, si - half), min(nx, si + half) + 1)
             jj = np.arange(max(1, sj - half), min(ny, sj + half) + 1)
             if ii.size == 0 or jj.size == 0:
@@ -207,12 +213,12 @@ class AStar(Planner):
         is_term = bytearray(size + 1)
         for k in term_cost:
             is_term[k] = 1
-        heap: list[tuple[float, float, int]] = []
+        heap: list[tuple[int, float, int]] = []
         for k, d in seeds:
             if d < g[k]:
                 g[k] = d
                 parent[k] = -2  # joined to the start point
-                heap.append((d + hl[k], -d, k))
+                heap.append((int((d + hl[k]) * _KEY_PER_M + 0.5), -d, k))
         heapq.heapify(heap)
         hd = h * SQRT2
         # (offset, cost, orthogonal offsets that must be free for a diagonal, or 0)
@@ -245,7 +251,7 @@ class AStar(Planner):
                     g[virt] = gv
                     parent[virt] = u
                     openable[virt] = 1
-                    push(heap, (gv, -gv, virt))
+                    push(heap, (int(gv * _KEY_PER_M + 0.5), -gv, virt))
             for off, cost, o1, o2 in moves:
                 v = u + off
                 if not openable[v]:
@@ -256,7 +262,7 @@ class AStar(Planner):
                 if gv < g[v]:
                     g[v] = gv
                     parent[v] = u
-                    push(heap, (gv + hl[v], -gv, v))
+                    push(heap, (int((gv + hl[v]) * _KEY_PER_M + 0.5), -gv, v))
         info["n_free_cells"] = int(free2d.sum())
         if not found:
             return fail("open list exhausted", n_exp)
@@ -275,6 +281,9 @@ class AStar(Planner):
         if not np.array_equal(end, pts[-1][-1]):
             pts.append(end[None, :])
         path = np.vstack(pts)
+        keep = np.ones(path.shape[0], dtype=bool)
+        keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)  # e.g. start on a centre
+        path = path[keep]
         info["length_grid_m"] = float(g[virt])
         if self.smooth:
             path = _shortcut(path, circles)

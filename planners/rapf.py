@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import path_is_clear
+from planners.geometry import path_is_clear, path_length, segment_hits_circles
 from planners.potentials import GaussianParams, LocalGaussianField, gaussian_total_at
 
 #: Tuned defaults; RAPF's docstring says what each is and how it was found.
@@ -118,6 +118,10 @@ class RAPF(Planner):
     * ``max_local_minima`` = 300, ``max_potential_evals`` = 300_000,
       ``max_time_s`` = 10 s (the paper's flag): budgets.
     * ``cell_m`` = 0.5 m: obstacle bucket size (speed only, no effect on the path).
+    * ``smooth`` = False: NOT part of Algorithm 1. If True, a successful path is
+      shortened by greedy line-of-sight shortcutting (`shortcut_path`, exact segment
+      tests), as `planners.a_star.AStar` offers; ``info["length_unsmoothed_m"]`` keeps
+      Algorithm 1's length.
     """
 
     name = "RAPF"
@@ -143,6 +147,7 @@ class RAPF(Planner):
         max_potential_evals: int = 300_000,
         max_time_s: float = 10.0,
         cell_m: float = 0.5,
+        smooth: bool = False,
     ) -> None:
         if int(n_bacteria) < 3:
             raise ValueError(f"n_bacteria must be >= 3, got {n_bacteria}")
@@ -179,6 +184,7 @@ class RAPF(Planner):
         self.max_potential_evals = int(max_potential_evals)
         self.max_time_s = float(max_time_s)
         self.cell_m = float(cell_m)
+        self.smooth = bool(smooth)
         n = self.n_bacteria
         ang = [2.0 * math.pi * j / n for j in range(n)]
         self._cos = [1.0] + [math.cos(a) for a in ang[1:]]
@@ -225,6 +231,9 @@ class RAPF(Planner):
             if reason:
                 info["reason"] = reason
             path = np.column_stack([px, py])
+            if status == "reached" and self.smooth:
+                info["length_unsmoothed_m"] = path_length(path)
+                path = shortcut_path(path, real, rr)
             if status == "reached" and not path_is_clear(path, real, rr, problem.bounds):
                 status = "no_path"
                 info["reason"] = "path failed the exact clearance check"
@@ -320,3 +329,44 @@ class RAPF(Planner):
 def _unit(dx: float, dy: float) -> tuple[float, float]:
     norm = math.hypot(dx, dy)
     return (dx / norm, dy / norm) if norm > 0 else (1.0, 0.0)
+
+
+def shortcut_path(
+    path: np.ndarray, obstacles: np.ndarray, rover_radius: float, window: int = 40
+) -> np.ndarray:
+    """Greedy line-of-sight shortcutting of a clear polyline (post-processing option).
+
+    From each kept vertex, jump to the farthest of the next `window` vertices that it
+    sees by a clear straight segment (exact segment-vs-disc test on the obstacles grown
+    by the rover radius); the original next vertex is always accepted.
+
+    Args:
+        path: (M, 2) clear polyline.
+        obstacles: (N, 3) discs.
+        rover_radius: rover radius in metres.
+        window: how many vertices ahead a jump may reach.
+
+    Returns:
+        (K, 2) polyline, K <= M, same end points.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    m = path.shape[0]
+    if m <= 2 or obstacles.shape[0] == 0:
+        return path[[0, -1]] if m >= 2 else path
+    circles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3).copy()
+    circles[:, 2] += rover_radius
+    keep = [0]
+    i = 0
+    while i < m - 1:
+        hi = min(m - 1, i + window)
+        seg = path[i : hi + 1]
+        lo_xy, hi_xy = seg.min(axis=0), seg.max(axis=0)
+        dx = np.maximum(np.maximum(lo_xy[0] - circles[:, 0], circles[:, 0] - hi_xy[0]), 0.0)
+        dy = np.maximum(np.maximum(lo_xy[1] - circles[:, 1], circles[:, 1] - hi_xy[1]), 0.0)
+        local = circles[np.hypot(dx, dy) < circles[:, 2]]
+        js = np.arange(i + 1, hi + 1)
+        ok = ~segment_hits_circles(np.broadcast_to(path[i], (js.size, 2)), path[js], local)
+        ok[0] = True
+        i = int(js[np.flatnonzero(ok)[-1]])
+        keep.append(i)
+    return path[keep]

@@ -198,8 +198,10 @@ class RVF(Planner):
             idx, discs = grid.query(p[0], p[1])
             force = -quadratic_attractive_grad(p[None, :], goal, self.k_a)[0]
             n_evals += 1
+            d_min = math.inf
             if discs.shape[0]:
                 d = surface_distance(p[None, :], discs)[0]
+                d_min = float(d.min())
                 act = np.flatnonzero(d <= self.rho0_m)
                 if act.size:
                     self._assign_senses(p, goal, idx, discs, d, act, senses)
@@ -216,7 +218,10 @@ class RVF(Planner):
             h = self.step_m
             for _ in range(self.n_halvings + 1):
                 cand = p + h * direction
-                if in_bounds(cand[0], cand[1], bounds) and segment_is_clear(p, cand, discs):
+                # Every point of the segment is within h of p: if d_min > h it is clear.
+                if in_bounds(cand[0], cand[1], bounds) and (
+                    d_min > h or segment_is_clear(p, cand, discs)
+                ):
                     q = cand
                     break
                 h *= 0.5

@@ -39,9 +39,13 @@ class VisibilityGraph(Planner):
     a vertex ``v`` outside the goal disc ``(g, R_g)`` may finish with the straight
     segment towards ``g``, stopping on the goal boundary (cost ``|v - g| - R_g``), which is
     why the tangent points of ``g`` on each circle are vertices too; a tangent segment that
-    crosses the goal boundary may stop there; an arc may stop where its circle crosses the
-    goal boundary; and a start in the goal disc is a zero-length success. Every segment is
-    tested against every circle exactly and vectorised (`segment_hits_circles`). The search
+    crosses the goal boundary may stop there; the points where a circle crosses the goal
+    boundary are vertices with a zero finishing cost, reached along their circle or by a
+    straight segment (from the start, or tangent to another circle), since the free part
+    of the goal boundary has corners there; and a start in the goal disc is a zero-length
+    success. Every segment is tested against every circle exactly and vectorised
+    (`segment_hits_circles`); the test cases compare the goal handling with a brute-force
+    minimum over the goal boundary. The search
     is Dijkstra with the consistent potential ``max(0, |v - g| - R_g)`` (i.e. A*), which
     returns the same optimum with fewer pops; ``n_expansions`` counts the pops.
 
@@ -49,8 +53,10 @@ class VisibilityGraph(Planner):
     ``gap_i`` is the start's clearance from that circle, so tangent contacts, touching
     circles and zero-width gaps are resolved on the safe side and a start close to a
     circle is still outside it. The reported length is exact for these circles: it
-    exceeds the true optimum by at most ``skin_m`` times (total turning in radians + 1),
-    a few micrometres at the default.
+    exceeds the true optimum by about ``skin_m`` times the path's total turning in
+    radians (micrometres at the default), except where the true optimum threads a gap
+    narrower than ``2 · skin_m``, which the skin closes (touching circles, for example).
+    Cost: O(n²) candidate bitangents, each tested against n circles (O(n³) numpy work).
 
     Returned polyline. Segments are exact; each arc is replaced by the polygon
     circumscribed about it (`circumscribed_arc`): its edges are tangent to the circle, its

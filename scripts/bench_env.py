@@ -1,8 +1,11 @@
 """Benchmark: env steps per second and reset time, with LunarLander-v3 side by side.
 
 Every configuration is measured in the same process, interleaved over repeats, and the
-median over repeats is reported (this machine is noisy). Steps use uniformly random actions
-from a seeded generator; reset time is excluded from the step rate and measured apart.
+median over repeats is reported (this machine is noisy). LunarLander takes uniformly random
+actions. LunarNav takes a forward-biased random walk (forward in [0.5, 1], turn in [-1, 1])
+so that the rover really crosses the obstacle field, where contacts are queried and the
+camera sees things, instead of dithering near the start; episodes end mostly by collision
+and are reset. Reset time is excluded from the step rate and measured apart.
 
     python scripts/bench_env.py                 # default: 5 repeats x 20000 steps
     python scripts/bench_env.py --steps 5000 --repeats 3 --json out/bench_env.json
@@ -18,6 +21,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 
 import lunar_nav_env  # noqa: F401  (registers the ids)
 
@@ -32,8 +36,15 @@ CONFIGS = {
 
 def steps_per_second(env: gym.Env, n_steps: int, seed: int) -> float:
     env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(n_steps)]
+    if env.spec.id.startswith("LunarNav"):
+        rng = np.random.default_rng(seed)
+        actions = list(
+            np.column_stack([rng.uniform(0.5, 1.0, n_steps), rng.uniform(-1.0, 1.0, n_steps)])
+            .astype(np.float32)
+        )
+    else:
+        env.action_space.seed(seed)
+        actions = [env.action_space.sample() for _ in range(n_steps)]
     busy = 0.0
     clock = time.perf_counter
     for a in actions:

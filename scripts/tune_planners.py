@@ -15,6 +15,17 @@ Examples::
     python scripts/tune_planners.py --planner rapf --trials 30 --maps 40
     python scripts/tune_planners.py --planner crbapf_star --trials 20 --maps 20 --scenarios A C
     python scripts/tune_planners.py --planner rapf --trials 0 --set step_m=0.15   # one config
+
+``--validate`` instead runs the defaults (plus ``--set``) once on ``--maps`` maps from
+``--seed0``, which must then lie OUTSIDE both the tuning range and the evaluation range
+0-99_999, and prints success, length ratios, median planning time next to grid A*
+(0.1 m, timed interleaved on the same maps in the same process) and the evaluations;
+scenario "field" (the paper's 3 x 4 m testbed, ~3.6 m start-goal) gives the evaluations
+for a ~3 m waypoint::
+
+    python scripts/tune_planners.py --planner rapf --validate --seed0 3000000 --maps 100
+    python scripts/tune_planners.py --planner rapf --validate --seed0 3000000 --maps 200 \
+        --scenarios field
 """
 
 from __future__ import annotations
@@ -39,7 +50,8 @@ TUNING_SEEDS = range(1_000_000, 1_000_200)
 
 #: name -> (class, {parameter: ("log" | "lin" | "choice", low, high) or list of choices})
 SPACES = {
-    "rapf": (
+    # stage 1: wide ranges around the paper's structure
+    "rapf_wide": (
         RAPF,
         {
             "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
@@ -51,16 +63,27 @@ SPACES = {
             "artificial_mu": ("log", 0.5, 30.0),
         },
     ),
+    # stage 2: around the best of stage 1, with the wall rho_l free
+    "rapf": (
+        RAPF,
+        {
+            "step_m": ("choice", [0.1, 0.15, 0.2]),
+            "mu_a": ("log", 5e-4, 4e-3),
+            "alpha_o": ("log", 0.002, 0.05),
+            "mu_o": ("log", 5.0, 100.0),
+            "rho_l_m": ("lin", 0.2, 0.3),
+            "rho_u_m": ("lin", 0.4, 1.0),
+            "artificial_alpha": ("log", 0.03, 0.3),
+            "artificial_mu": ("log", 1.5, 10.0),
+        },
+    ),
     "crbapf_star": (
         CRBAPFStar,
         {
             "n_bacteria": ("choice", [8, 12, 16]),
             "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
-            "mu_a": ("log", 2e-4, 5e-3),
-            "alpha_o": ("log", 0.005, 0.5),
-            "mu_o": ("log", 5.0, 200.0),
-            "rho_u_m": ("lin", 0.3, 1.0),
-            "random_walk_steps": ("choice", [5, 10, 20, 40]),
+            "random_walk_steps": ("choice", [3, 5, 10, 20, 40]),
+            "radius_factors": ("choice", [(2.0,), (2.0, 3.0), (2.0, 4.0, 8.0)]),
         },
     ),
 }
@@ -194,9 +217,56 @@ def parse_set(items: list[str]) -> dict:
     return out
 
 
+def validate(cls, params: dict, scenarios: list[str], seeds: range, astar: bool) -> None:
+    """Held-out evaluation of one configuration (see the module docstring)."""
+    planner = cls(**params)
+    ref = None
+    if astar:
+        from planners.a_star import AStar
+
+        ref = AStar(resolution_m=0.1)
+    print(f"# {planner!r}")
+    print(f"# seeds {seeds.start}-{seeds.stop - 1}")
+    head = (
+        "scen  maps  success  ratio_mean  ratio_median  ratio_p90  t_med_ms  t_p90_ms"
+        "  astar_med_ms  speedup_med  evals_med  evals_alg1_med  lm_mean  statuses"
+    )
+    print(head)
+    for sc in scenarios:
+        problems = load_problems(sc, seeds)
+        refs, ref_name = reference_lengths(problems)
+        succ, ratios, times, atimes, evals, evals1, lms, stat = [], [], [], [], [], [], [], {}
+        for prob, lref in zip(problems, refs, strict=True):
+            r = planner.plan(prob)
+            if ref is not None:
+                atimes.append(ref.plan(prob).elapsed_s * 1e3)
+            succ.append(r.success)
+            stat[r.status] = stat.get(r.status, 0) + 1
+            times.append(r.elapsed_s * 1e3)
+            evals.append(r.n_potential_evals)
+            evals1.append(r.info.get("n_potential_evals_algorithm1", r.n_potential_evals))
+            lms.append(len(r.info.get("local_minima", ())))
+            if r.success and math.isfinite(lref) and lref > 0:
+                ratios.append(r.length_m / lref)
+        t_med = statistics.median(times)
+        a_med = statistics.median(atimes) if atimes else math.nan
+        print(
+            f"{sc:5s} {len(problems):5d}  {np.mean(succ) * 100:6.1f}%  {np.mean(ratios):10.4f}"
+            f"  {np.median(ratios):12.4f}  {np.percentile(ratios, 90):9.4f}  {t_med:8.2f}"
+            f"  {np.percentile(times, 90):8.2f}  {a_med:12.2f}  {a_med / t_med:11.1f}"
+            f"  {np.median(evals):9.0f}  {np.median(evals1):14.0f}  {np.mean(lms):7.2f}  {stat}"
+        )
+        print(
+            f"#   {sc}: reference lengths from {ref_name}; mean start-goal distance "
+            f"{np.mean([math.hypot(p.goal[0] - p.start[0], p.goal[1] - p.start[1]) for p in problems]):.2f} m"
+        )
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--planner", choices=sorted(SPACES), default="rapf")
+    ap.add_argument(
+        "--planner", choices=sorted(SPACES), default="rapf", help="planner and search space"
+    )
     ap.add_argument("--scenarios", nargs="+", default=["A", "B", "C"])
     ap.add_argument("--maps", type=int, default=30, help="maps per scenario")
     ap.add_argument("--seed0", type=int, default=TUNING_SEEDS.start)
@@ -204,8 +274,25 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--search-seed", type=int, default=0, help="seed of the random search")
     ap.add_argument("--optuna", action="store_true", help="use optuna TPE if installed")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON", help="fixed parameters")
+    ap.add_argument("--validate", action="store_true", help="held-out check, see above")
+    ap.add_argument("--no-astar", action="store_true", help="--validate without A* timing")
     args = ap.parse_args(argv)
     seeds = range(args.seed0, args.seed0 + args.maps)
+    if args.validate:
+        if (
+            seeds.start < TUNING_SEEDS.stop
+            and seeds.stop > TUNING_SEEDS.start
+            or seeds.start < 100_000
+        ):
+            raise SystemExit(f"--validate seeds {seeds} overlap tuning or evaluation seeds")
+        validate(
+            SPACES[args.planner][0],
+            parse_set(args.set),
+            args.scenarios,
+            seeds,
+            astar=not args.no_astar,
+        )
+        return
     if seeds.start < TUNING_SEEDS.start or seeds.stop > TUNING_SEEDS.stop:
         raise SystemExit(f"seeds {seeds} leave the tuning range {TUNING_SEEDS}")
     cls, space = SPACES[args.planner]
