@@ -30,6 +30,7 @@ import math
 import os
 import sqlite3
 import sys
+import threading
 import time
 import traceback
 import zlib
@@ -418,8 +419,12 @@ def _config_diff(old_json: str, new_json: str) -> str:
     old, new = json.loads(old_json), json.loads(new_json)
     flat_old, flat_new = _flatten(old), _flatten(new)
     keys = sorted(set(flat_old) | set(flat_new))
+    def show(value: Any) -> str:
+        text = json.dumps(value)
+        return text if len(text) <= 40 else "(other values)"
+
     diffs = [
-        f"{k}: {json.dumps(flat_new.get(k))} here vs {json.dumps(flat_old.get(k))} there"
+        f"{k}: {show(flat_new.get(k))} here vs {show(flat_old.get(k))} there"
         for k in keys
         if flat_old.get(k) != flat_new.get(k)
     ]
@@ -487,7 +492,30 @@ def _run_local(
         n_jobs=jobs, backend="loky", return_as="generator_unordered", batch_size=1,
         pre_dispatch="4*n_jobs",
     )  # fmt: skip
-    yield from parallel(delayed(run_task)(t, settings) for t in tasks)
+    yield from parallel(delayed(_worker_task)(t, settings) for t in tasks)
+
+
+_watchdog_started = False
+
+
+def _worker_task(task: Task, settings: EpisodeSettings) -> tuple[str, Any]:
+    """`run_task` in a loky worker, which exits by itself once its parent is gone.
+
+    Idle loky workers whose parent was killed (SIGKILL: no clean-up runs) otherwise linger;
+    a daemon thread notices the re-parenting and ends the worker.
+    """
+    global _watchdog_started
+    if not _watchdog_started:
+        _watchdog_started = True
+        parent = os.getppid()
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(1.0)
+            os._exit(0)
+
+        threading.Thread(target=watch, name="orphan-watchdog", daemon=True).start()
+    return run_task(task, settings)
 
 
 def _run_ray(

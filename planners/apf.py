@@ -219,18 +219,26 @@ class APF(Planner):
     Budgets: more than `max_iters` steps gives "timeout" (deterministic); `max_time_s` is a
     wall-clock safety net that also gives "timeout".
 
-    Parameters the paper leaves open (J is only compared, so only k_r / k_a matters; k_a is
-    fixed to 1 and k_r, rho0 were chosen by a light grid search on tuning seeds
-    1_000_000-1_000_199, see the module's report in the lead's notes):
+    Parameters the paper leaves open. Only the ratio k_r / k_a matters (J is only compared),
+    so k_a is fixed to 1. k_r and rho0 come from a light grid search, k_r in {0.001, 0.003,
+    0.01, 0.03, 0.1, 0.3, 1} m^2 x rho0 in {0.25, 0.5, 1, 2} m, on 200 maps per scenario
+    from the tuning seeds 1_000_000-1_000_199 (`lunar_nav_env.terrain.make_field`): the
+    setting with the highest mean reachability over A, B, C, taking among the settings
+    within 2 points of it the one with the shortest mean path (k_r = 0.001 m^2 with
+    rho0 = 0.25 or 0.5 m tie at 49.5 / 40.0 / 35.5 %; the path rule picks 0.5 m).
+    Reachability falls steadily for k_r above 0.01 m^2 (k_r = 1: 25 / 15 / 6 %) and
+    barely depends on rho0. At this k_r the rover keeps only ~2 cm of clearance beyond its
+    radius (median over successful paths): classical APF hugs the obstacles.
 
-    - k_a = 1.0 m^-2 (attractive gain; sets the unit of J).
-    - k_r = 1.0 m^2 (repulsive gain; with d in m the term (1/d - 1/rho0)^2 is in m^-2).
-    - rho0_m = 1.0 m (influence distance from the inflated surface).
-    - step_m = 0.10 m (half the rover radius; keeps the rover-sized gaps resolvable).
-    - n_neighbours = 16 (22.5 degree resolution of the fallback ring).
-    - window = 150 steps (15 m of travel), progress_m = 0.5 m.
+    - k_a = 1.0 m^-2 (attractive gain; sets the scale of J).
+    - k_r = 0.001 m^2 (repulsive gain; (1/d - 1/rho0)^2 is in m^-2).
+    - rho0_m = 0.5 m (influence distance, from the rover-inflated surface).
+    - step_m = 0.10 m (half the rover radius; not tuned).
+    - n_neighbours = 16 (22.5 degree fallback ring; not tuned).
+    - window = 150 steps (15 m of travel), progress_m = 0.5 m (not tuned; with strict
+      descent it never fired in our runs).
     - max_iters = 4000 steps (400 m, ten times the start-goal distance of the paper's map).
-    - max_time_s = 10 s.
+    - max_time_s = 10 s (safety net only).
 
     Args:
         k_a: attractive gain in m^-2.
@@ -249,8 +257,8 @@ class APF(Planner):
     def __init__(
         self,
         k_a: float = 1.0,
-        k_r: float = 1.0,
-        rho0_m: float = 1.0,
+        k_r: float = 0.001,
+        rho0_m: float = 0.5,
         step_m: float = 0.10,
         n_neighbours: int = 16,
         window: int = 150,

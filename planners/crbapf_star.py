@@ -14,9 +14,9 @@ import time
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import path_is_clear, point_segment_distance
+from planners.geometry import point_segment_distance
 from planners.potentials import GaussianParams, LocalGaussianField, gaussian_total_at
-from planners.rapf import RAPF_DEFAULTS, min_wall_m
+from planners.rapf import RAPF_DEFAULTS, chunked_path_is_clear, min_wall_m
 
 #: Tuned defaults; CRBAPFStar's docstring says what each is and how it was found.
 CRBAPF_DEFAULTS: dict[str, float] = {
@@ -159,7 +159,7 @@ class CRBAPFStar(Planner):
             if reason:
                 info["reason"] = reason
             path = np.column_stack([px, py])
-            if status == "reached" and not path_is_clear(path, real, rr, problem.bounds):
+            if status == "reached" and not chunked_path_is_clear(path, real, rr, problem.bounds):
                 status = "no_path"
                 info["reason"] = "path failed the exact clearance check"
             info["local_minima"] = np.asarray(info["local_minima"], dtype=np.float64).reshape(-1, 2)

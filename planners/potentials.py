@@ -343,7 +343,11 @@ class LocalGaussianField:
         rho_l_m: float,
         rho_u_m: float,
     ) -> None:
-        """Add (N, 3) discs with the given eq. 10 parameters; cached cells are dropped."""
+        """Add (N, 3) discs with the given eq. 10 parameters.
+
+        Cells already cached get the new discs that reach them appended (so adding one
+        artificial obstacle costs only the cells around it).
+        """
         o = _obstacles(obstacles)
         if o.shape[0] == 0:
             return
@@ -351,7 +355,20 @@ class LocalGaussianField:
         extra[:, :3] = o
         extra[:, 3:] = (alpha_o, mu_o, rho_l_m, rho_u_m)
         self._rows = np.vstack([self._rows, extra])
-        self._cells.clear()
+        c = self.cell_m
+        for row in extra.tolist():
+            reach = row[2] + row[6] + self.reach_m + 1e-9
+            i0, j0 = self.cell_of(row[0] - reach, row[1] - reach)
+            i1, j1 = self.cell_of(row[0] + reach, row[1] + reach)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    local = self._cells.get((i, j))
+                    if local is None:
+                        continue
+                    dx = max(i * c - row[0], row[0] - (i + 1) * c, 0.0)
+                    dy = max(j * c - row[1], row[1] - (j + 1) * c, 0.0)
+                    if math.hypot(dx, dy) <= reach:
+                        local.append(tuple(row))
 
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int]:
         return (math.floor(x_m / self.cell_m), math.floor(y_m / self.cell_m))

@@ -234,7 +234,7 @@ class RAPF(Planner):
             if status == "reached" and self.smooth:
                 info["length_unsmoothed_m"] = path_length(path)
                 path = shortcut_path(path, real, rr)
-            if status == "reached" and not path_is_clear(path, real, rr, problem.bounds):
+            if status == "reached" and not chunked_path_is_clear(path, real, rr, problem.bounds):
                 status = "no_path"
                 info["reason"] = "path failed the exact clearance check"
             info["local_minima"] = np.asarray(minima, dtype=np.float64).reshape(-1, 2)
@@ -370,3 +370,31 @@ def shortcut_path(
         i = int(js[np.flatnonzero(ok)[-1]])
         keep.append(i)
     return path[keep]
+
+
+def chunked_path_is_clear(
+    path: np.ndarray,
+    obstacles: np.ndarray,
+    rover_radius: float,
+    bounds: tuple[float, float, float, float] | None = None,
+    chunk: int = 32,
+) -> bool:
+    """`planners.geometry.path_is_clear`, run chunk by chunk on the nearby discs only.
+
+    Same answer (a segment can only touch a disc that meets the bounding box of its
+    chunk grown by the rover radius), without the (segments x obstacles) cost of one
+    call on a long path.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    if path.shape[0] <= 1 or obstacles.shape[0] == 0:
+        return path_is_clear(path, obstacles, rover_radius, bounds)
+    for a in range(0, path.shape[0] - 1, chunk):
+        seg = path[a : a + chunk + 1]
+        lo, hi = seg.min(axis=0), seg.max(axis=0)
+        dx = np.maximum(np.maximum(lo[0] - obstacles[:, 0], obstacles[:, 0] - hi[0]), 0.0)
+        dy = np.maximum(np.maximum(lo[1] - obstacles[:, 1], obstacles[:, 1] - hi[1]), 0.0)
+        near = obstacles[np.hypot(dx, dy) <= obstacles[:, 2] + rover_radius + 1e-6]
+        if not path_is_clear(seg, near, rover_radius, bounds):
+            return False
+    return True

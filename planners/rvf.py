@@ -102,15 +102,23 @@ class RVF(Planner):
     or creeping) gives "local_minimum". Budgets as `planners.apf.APF`: `max_iters` steps
     then "timeout"; `max_time_s` wall-clock safety net, also "timeout".
 
-    Parameters the paper leaves open (the field's direction only depends on k_r / k_a, so
-    k_a is fixed to 1; k_r, rho0 and `share_sense` were chosen by a light grid search on
-    tuning seeds 1_000_000-1_000_199):
+    Parameters the paper leaves open. The field's direction only depends on k_r / k_a, so
+    k_a is fixed to 1. k_r and rho0 come from the same light grid search as APF's (k_r in
+    {0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1} m^2 x rho0 in {0.25, 0.5, 1, 2} m, 200 maps
+    per scenario from tuning seeds 1_000_000-1_000_199) and the same rule: highest mean
+    reachability over A, B, C (best: k_r = 0.3, rho0 = 2: 97.5 / 97.0 / 92.5 %, mean path
+    43.6-45.7 m), then among settings within 2 points of it the shortest mean path, which
+    gives k_r = 0.1, rho0 = 0.5 (98.0 / 92.0 / 92.0 %, 40.5 / 41.8 / 42.7 m). Without the
+    shared cluster sense (`share_sense=False`) the same k_r, rho0 reach only 51 / 40 / 32 %
+    on 100 tuning maps: opposite vortices of neighbouring obstacles push the robot into the
+    gap between them, where it is blocked.
 
-    - k_a = 1.0 m^-2, k_r = 1.0 m^2, rho0_m = 1.0 m (as APF).
-    - step_m = 0.10 m; n_halvings = 3 (shortest step 0.0125 m).
-    - window = 150 steps, progress_m = 0.5 m; min_force = 1e-9 (in units of grad J).
-    - max_iters = 4000 steps; max_time_s = 10 s.
-    - share_sense = True.
+    - k_a = 1.0 m^-2; k_r = 0.1 m^2; rho0_m = 0.5 m (from the rover-inflated surface).
+    - step_m = 0.10 m (as APF); n_halvings = 3 (shortest step 0.0125 m). Not tuned.
+    - window = 150 steps, progress_m = 0.5 m; min_force = 1e-9 m^-1 (|F| with k_a in
+      m^-2 and J dimensionless). Not tuned.
+    - max_iters = 4000 steps; max_time_s = 10 s (safety net only).
+    - share_sense = True (the cluster rule above; chosen, see the numbers above).
 
     Args:
         k_a: attractive gain in m^-2.
@@ -131,8 +139,8 @@ class RVF(Planner):
     def __init__(
         self,
         k_a: float = 1.0,
-        k_r: float = 1.0,
-        rho0_m: float = 1.0,
+        k_r: float = 0.1,
+        rho0_m: float = 0.5,
         step_m: float = 0.10,
         n_halvings: int = 3,
         share_sense: bool = True,
@@ -239,7 +247,8 @@ class RVF(Planner):
                 status, info["reason"] = "reached", ""
         info["n_steps"] = len(path) - 1
         info["n_obstacles_rotated"] = int(np.count_nonzero(senses))
-        info["senses"] = senses  # (N,) per obstacle: +1 / -1 once fixed, 0 if never active
+        # Per obstacle: +1 / -1 once fixed, 0 if it never influenced the robot (JSON-friendly).
+        info["senses"] = senses.tolist()
         return finish(problem, path, status, n_evals, info)
 
     def _assign_senses(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.apf import APF, ObstacleGrid, segment_is_clear
+from planners.apf import APF, ObstacleGrid, path_is_clear_local, segment_is_clear
 from planners.base import PlanningProblem
 from planners.geometry import ends_in_goal, path_is_clear, path_length
 from planners.potentials import quadratic_attractive, quadratic_repulsive
@@ -138,6 +138,19 @@ def test_segment_check_catches_a_chord() -> None:
     assert segment_is_clear(p + [0.0, 0.01], q + [0.0, 0.01], disc)
 
 
+def test_local_path_check_equals_the_exact_check() -> None:
+    rng = np.random.default_rng(5)
+    obstacles = np.column_stack([rng.uniform(5, 25, (150, 2)), rng.uniform(0.05, 1.2, 150)])
+    verdicts = []
+    for _ in range(60):
+        n = int(rng.integers(2, 300))
+        path = np.cumsum(np.vstack([[2.0, 2.0], rng.normal(0.1, 0.1, (n - 1, 2))]), axis=0)
+        exact = path_is_clear(path, obstacles, ROVER_R, BOUNDS)
+        assert path_is_clear_local(path, obstacles, ROVER_R, BOUNDS, chunk=16) == exact
+        verdicts.append(exact)
+    assert any(verdicts) and not all(verdicts)
+
+
 def test_invalid_parameters_raise() -> None:
     with pytest.raises(ValueError, match="k_r"):
         APF(k_r=0.0)
@@ -146,8 +159,8 @@ def test_invalid_parameters_raise() -> None:
 
 
 # Measured on these seeds with the default parameters (see the final report): reached
-# A 0, B 0, C 0 of 20. The floors below leave a margin of two maps.
-FLOORS = {"A": 0, "B": 0, "C": 0}
+# A 13, B 12, C 4 of 20. The floors below leave a margin of two maps.
+FLOORS = {"A": 11, "B": 10, "C": 2}
 
 
 @pytest.mark.parametrize("scenario", ["A", "B", "C"])

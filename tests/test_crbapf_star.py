@@ -38,10 +38,11 @@ def test_deterministic_given_seed():
 
 
 def test_never_uses_global_numpy_random():
-    np.random.seed(0)
-    state = np.random.get_state()[1].copy()
+    # the legacy global generator is read here only to prove the planner leaves it alone
+    np.random.seed(0)  # noqa: NPY002
+    state = np.random.get_state()[1].copy()  # noqa: NPY002
     CRBAPFStar(seed=1).plan(cup_problem())
-    np.testing.assert_array_equal(np.random.get_state()[1], state)
+    np.testing.assert_array_equal(np.random.get_state()[1], state)  # noqa: NPY002
 
 
 def test_free_space_straight():

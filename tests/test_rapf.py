@@ -10,7 +10,7 @@ import pytest
 from planners.base import PlanningProblem
 from planners.geometry import path_is_clear
 from planners.potentials import gaussian_total
-from planners.rapf import RAPF, min_wall_m
+from planners.rapf import RAPF, chunked_path_is_clear, min_wall_m
 
 
 def cup_obstacles(cx=15.0, cy=15.0, half=2.0, depth=2.5, r=0.3, spacing=0.55) -> np.ndarray:
@@ -137,3 +137,27 @@ def test_regression_floor(scenario):
         else:
             assert r.status in ("local_minimum", "no_path")
     assert n_ok >= 19, f"{scenario}: {n_ok}/20"
+
+
+def test_chunked_clearance_check_matches_exact_check():
+    rng = np.random.default_rng(5)
+    obs = np.column_stack(
+        [rng.uniform(0, 10, 40), rng.uniform(0, 10, 40), rng.uniform(0.05, 0.6, 40)]
+    )
+    n_clear = 0
+    for _ in range(300):
+        path = np.cumsum(rng.normal(0, 0.3, (rng.integers(2, 120), 2)), axis=0) + 5.0
+        want = path_is_clear(path, obs, 0.2, (0, 0, 10, 10))
+        assert chunked_path_is_clear(path, obs, 0.2, (0, 0, 10, 10), chunk=7) == want
+        n_clear += want
+    assert 0 < n_clear < 300
+
+
+def test_smooth_option_shortens_and_stays_clear():
+    prob = cup_problem()
+    raw = RAPF().plan(prob)
+    smooth = RAPF(smooth=True).plan(prob)
+    assert smooth.success
+    assert path_is_clear(smooth.path, prob.obstacles, prob.rover_radius, prob.bounds)
+    assert smooth.length_m <= raw.length_m
+    assert smooth.info["length_unsmoothed_m"] == pytest.approx(raw.length_m)

@@ -104,9 +104,9 @@ def test_rvf_passes_an_obstacle_on_the_line_where_apf_bends() -> None:
     assert path_is_clear(rvf.path, obstacle, ROVER_R, BOUNDS)
     # On the exact line APF descends into the saddle in front of the obstacle and leaves it
     # with an abrupt turn; the vortex turns the RVF robot smoothly round the obstacle.
+    assert apf.success
     assert _max_turn_deg(rvf.path) < 60.0
-    if apf.success:
-        assert _max_turn_deg(apf.path) > 80.0
+    assert _max_turn_deg(apf.path) > 80.0
     # The tie-break sense (+1) turns the robot to the right of its heading (y < 10).
     assert rvf.info["senses"][0] == 1.0
     assert _y_at(rvf.path, 10.0) < 10.0 - 0.5
@@ -148,8 +148,8 @@ def test_empty_map_goes_straight() -> None:
 
 
 # Measured on these seeds with the default parameters (see the final report): reached
-# A 0, B 0, C 0 of 20. The floors below leave a margin of two maps.
-FLOORS = {"A": 0, "B": 0, "C": 0}
+# A 19, B 19, C 20 of 20. The floors below leave a margin of two maps.
+FLOORS = {"A": 17, "B": 17, "C": 18}
 
 
 @pytest.mark.parametrize("scenario", ["A", "B", "C"])

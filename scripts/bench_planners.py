@@ -1,0 +1,178 @@
+"""Benchmark: every planner offline (all obstacles known) on the same scenario maps.
+
+For each map of each scenario (map i = `make_field(scenario, default_rng(first_seed + i))`),
+every planner plans from the start to the goal disc with the full obstacle list, one after
+the other on the same map (side by side, so machine noise hits them alike). Reported per
+scenario and planner: success rate, mean and median path length relative to the exact
+optimum of the `visibility` planner on the same map (successful maps only), planning time
+per call (median, p95), potential evaluations and graph expansions (median).
+
+It also reports the potential evaluations RAPF needs to reach a waypoint 3 m away (the
+paper's field tests: 610 on average; eq. 21 predicts N_B * M_s / rho_B).
+
+Evaluation seeds start at 0 by default; the planners were tuned on seeds 1_000_000+ and the
+tests use 2_000_000+, so these maps are unseen by both.
+
+    python scripts/bench_planners.py                       # 100 maps per scenario
+    python scripts/bench_planners.py --maps 20 --scenarios A --json out/bench_planners.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lunar_nav_env.rover import ROVER_RADIUS_M
+from lunar_nav_env.terrain import make_field
+from planners import PLANNERS, PlanningProblem, make_planner
+from planners.geometry import path_is_clear
+
+DEFAULT_PLANNERS = ("apf", "rvf", "crbapf_star", "rapf", "a_star")
+
+
+def problem_for(field) -> PlanningProblem:
+    return PlanningProblem(
+        start=field.start[:2],
+        goal=field.goal,
+        goal_radius=field.goal_radius_m,
+        obstacles=field.obstacles,
+        rover_radius=ROVER_RADIUS_M,
+        bounds=field.bounds,
+    )
+
+
+def waypoint_evals(planner, field, distance_m: float = 3.0) -> int | None:
+    """Potential evaluations to plan to a waypoint `distance_m` from the start (None: failed)."""
+    sx, sy = field.start[:2]
+    gx, gy = field.goal
+    d = math.hypot(gx - sx, gy - sy)
+    wx, wy = sx + distance_m * (gx - sx) / d, sy + distance_m * (gy - sy) / d
+    res = planner.plan(
+        PlanningProblem((sx, sy), (wx, wy), 0.1, field.obstacles, ROVER_RADIUS_M, field.bounds)
+    )
+    return res.n_potential_evals if res.success else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenarios", default="A,B,C")
+    p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS))
+    p.add_argument("--maps", type=int, default=100)
+    p.add_argument("--first-seed", type=int, default=0)
+    p.add_argument("--json", type=Path, default=None)
+    args = p.parse_args(argv)
+    names = args.planners.split(",")
+    unknown = [n for n in names if n not in PLANNERS]
+    if unknown or args.maps < 1:
+        p.error(f"unknown planner(s) {unknown}" if unknown else "--maps must be >= 1")
+    planners = {n: make_planner(n) for n in names}
+    exact = make_planner("visibility")
+    rapf = make_planner("rapf")
+
+    rows = []
+    t_start = time.perf_counter()
+    for scenario in args.scenarios.split(","):
+        per = {n: {"ok": 0, "ratio": [], "time": [], "evals": [], "exp": []} for n in names}
+        opt_times, wp_evals = [], []
+        for i in range(args.maps):
+            field = make_field(scenario, np.random.default_rng(args.first_seed + i))
+            prob = problem_for(field)
+            ref = exact.plan(prob)
+            opt_times.append(ref.elapsed_s)
+            opt_len = ref.info.get("length_exact_m", ref.length_m) if ref.success else math.nan
+            for n, planner in planners.items():
+                res = planner.plan(prob)
+                rec = per[n]
+                rec["time"].append(res.elapsed_s)
+                rec["evals"].append(res.n_potential_evals)
+                rec["exp"].append(res.n_expansions)
+                ok = res.success and path_is_clear(
+                    res.path, field.obstacles, ROVER_RADIUS_M, field.bounds
+                )
+                if ok:
+                    rec["ok"] += 1
+                    rec["ratio"].append(res.length_m / opt_len)
+            ev = waypoint_evals(rapf, field)
+            if ev is not None:
+                wp_evals.append(ev)
+        for n in names:
+            rec = per[n]
+            t = np.array(rec["time"]) * 1e3
+            rows.append(
+                {
+                    "scenario": scenario,
+                    "planner": PLANNERS[n].name,
+                    "maps": args.maps,
+                    "success_rate": rec["ok"] / args.maps,
+                    "length_ratio_mean": float(np.mean(rec["ratio"])) if rec["ratio"] else None,
+                    "length_ratio_median": float(np.median(rec["ratio"])) if rec["ratio"] else None,
+                    "time_ms_median": float(np.median(t)),
+                    "time_ms_p95": float(np.percentile(t, 95)),
+                    "potential_evals_median": float(np.median(rec["evals"])),
+                    "expansions_median": float(np.median(rec["exp"])),
+                }
+            )
+        rows.append(
+            {
+                "scenario": scenario,
+                "planner": "Visibility (exact reference)",
+                "maps": args.maps,
+                "time_ms_median": float(np.median(opt_times) * 1e3),
+                "rapf_3m_waypoint_evals_mean": float(np.mean(wp_evals)) if wp_evals else None,
+                "rapf_3m_waypoint_evals_median": float(np.median(wp_evals)) if wp_evals else None,
+            }
+        )
+
+    print(
+        f"# bench_planners: {args.maps} maps per scenario, seeds {args.first_seed}.."
+        f"{args.first_seed + args.maps - 1}, oracle knowledge, "
+        f"{time.perf_counter() - t_start:.0f} s"
+    )
+    print(
+        "| scenario | planner | success | length / optimum (mean, median) | "
+        "time per call ms (median, p95) | potential evals (median) | expansions (median) |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for r in rows:
+        if "success_rate" not in r:
+            continue
+        lr = (
+            "-"
+            if r["length_ratio_mean"] is None
+            else f"{r['length_ratio_mean']:.3f}, {r['length_ratio_median']:.3f}"
+        )
+        print(
+            f"| {r['scenario']} | {r['planner']} | {100 * r['success_rate']:.1f} % | {lr} | "
+            f"{r['time_ms_median']:.1f}, {r['time_ms_p95']:.1f} | "
+            f"{r['potential_evals_median']:.0f} | {r['expansions_median']:.0f} |"
+        )
+    by = {(r["scenario"], r["planner"]): r for r in rows}
+    for scenario in args.scenarios.split(","):
+        ref = by[(scenario, "Visibility (exact reference)")]
+        line = f"{scenario}: visibility median {ref['time_ms_median']:.1f} ms"
+        if ("RAPF" in [PLANNERS[n].name for n in names]) and (
+            "A*" in [PLANNERS[n].name for n in names]
+        ):
+            ratio = (
+                by[(scenario, "A*")]["time_ms_median"] / by[(scenario, "RAPF")]["time_ms_median"]
+            )
+            line += f"; A* / RAPF median planning time = {ratio:.1f}x"
+        if ref["rapf_3m_waypoint_evals_mean"] is not None:
+            line += (
+                f"; RAPF evals to a 3 m waypoint: mean {ref['rapf_3m_waypoint_evals_mean']:.0f},"
+                f" median {ref['rapf_3m_waypoint_evals_median']:.0f} (paper: 610)"
+            )
+        print(line)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
