@@ -59,7 +59,7 @@ STORE_NAME = "results.sqlite"
 DEFAULT_POLICIES = ("apf", "rvf", "crbapf_star", "rapf", "a_star")
 DEFAULT_SCENARIOS = ("A", "B", "C")
 #: The small default run (``lunar-nav benchmark`` with no arguments).
-DEFAULT_MAPS = 20
+DEFAULT_MAPS = 50
 BACKENDS = ("joblib", "ray")
 
 
@@ -419,6 +419,7 @@ def _config_diff(old_json: str, new_json: str) -> str:
     old, new = json.loads(old_json), json.loads(new_json)
     flat_old, flat_new = _flatten(old), _flatten(new)
     keys = sorted(set(flat_old) | set(flat_new))
+
     def show(value: Any) -> str:
         text = json.dumps(value)
         return text if len(text) <= 40 else "(other values)"
@@ -547,7 +548,10 @@ def _run_ray(
                 pending.append(remote.remote(queue.pop(), settings_ref))
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                yield ray.get(ref)
+                try:
+                    yield ray.get(ref)
+                except ray.exceptions.RayError as e:  # the worker died (the task never raises)
+                    yield ("error", f"a Ray task failed: {e}")
     finally:
         if started:
             ray.shutdown()
@@ -696,21 +700,30 @@ def run_benchmark(
             results: Iterable[tuple[str, Any]] = _run_ray(tasks, config.settings, jobs, address)
         else:
             results = _run_local(tasks, config.settings, jobs)
-        for kind, payload in results:
-            if kind == "error":
-                errors += 1
-                with open(Path(out_dir) / "errors.log", "a", encoding="utf-8") as log:
-                    log.write(payload + "\n")
-            elif kind == "map":
-                store.add_map(payload)
-                completed += 1
-            else:
-                store.add_episode(payload)
-                completed += 1
-            if on_record is not None and kind != "error":
-                on_record(kind, payload)
-            bar.update()
-        bar.close()
+        try:
+            for kind, payload in results:
+                if kind == "error":
+                    errors += 1
+                    with open(Path(out_dir) / "errors.log", "a", encoding="utf-8") as log:
+                        log.write(payload + "\n")
+                elif kind == "map":
+                    store.add_map(payload)
+                    completed += 1
+                else:
+                    store.add_episode(payload)
+                    completed += 1
+                if on_record is not None and kind != "error":
+                    on_record(kind, payload)
+                bar.update()
+        except (BenchmarkError, KeyboardInterrupt, sqlite3.Error):
+            raise
+        except Exception as e:  # a worker process died, the cluster went away, ...
+            raise BenchmarkError(
+                f"the {backend} backend failed ({type(e).__name__}: {e}); "
+                f"{completed} records stored by this run are kept, rerun to resume"
+            ) from e
+        finally:
+            bar.close()
         return RunSummary(total, already, completed, errors, time.perf_counter() - t0)
     finally:
         store.close()

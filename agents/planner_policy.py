@@ -8,13 +8,15 @@ This is the one place where a planner meets observations. Each step it
    obstacle updates that obstacle's running mean instead of adding a new one);
 2. replans from the believed position when it has no path, when an obstacle was added to
    memory (the paper recomputes "every time an obstacle is detected"; ``replan="blocked"``
-   replans only when the memory now blocks the remaining path), or when slip has pushed the
-   rover more than ``max_deviation_m`` off the path;
+   replans only when the memory now blocks the remaining path), when a re-estimated
+   obstacle now blocks the remaining path (a large crater grows as more of it is seen), or
+   when slip has pushed the rover more than ``max_deviation_m`` off the path;
 3. follows the path with a walk-and-turn controller suited to the hexapod gait: pure
    pursuit on a point ``lookahead_m`` ahead; if the heading error exceeds
    ``turn_in_place_rad`` it turns in place, otherwise it walks at full speed while steering.
 
-Planning uses the remembered discs inflated by ``safety_margin_m`` (slip and sensor noise),
+Planning uses the remembered discs inflated by ``safety_margin_m + size_margin_frac * r``
+(slip and sensor noise),
 the rover radius 0.20 m, map bounds inset by the rover radius and the margin (the planners
 bound the rover centre, the map edge bounds the footprint), and a goal disc shrunk by
 ``goal_inset_m`` so that the walked path really ends inside the goal. If a planning call
@@ -74,6 +76,8 @@ class PlannerPolicy:
             the controller and the time estimate.
         replan: ``"new_obstacle"`` (the paper's rule) or ``"blocked"``.
         safety_margin_m: inflation of every remembered obstacle for planning (m).
+        size_margin_frac: further inflation per metre of obstacle radius (the camera mode's
+            size error is 10 % by default).
         goal_inset_m: planning aims at a goal disc this much smaller (m).
         merge_radius_m: base distance for merging repeated sightings (m).
         lookahead_m: pure-pursuit lookahead distance (m).
@@ -93,6 +97,7 @@ class PlannerPolicy:
         decision_period_s: float = 1.0,
         replan: str = "new_obstacle",
         safety_margin_m: float = 0.05,
+        size_margin_frac: float = 0.10,
         goal_inset_m: float = 0.15,
         merge_radius_m: float = 0.10,
         lookahead_m: float = 0.30,
@@ -126,6 +131,7 @@ class PlannerPolicy:
         self.decision_period_s = decision_period_s
         self.replan = replan
         self.safety_margin_m = safety_margin_m
+        self.size_margin_frac = size_margin_frac
         self.goal_inset_m = goal_inset_m
         self.merge_radius_m = merge_radius_m
         self.lookahead_m = lookahead_m
@@ -196,7 +202,7 @@ class PlannerPolicy:
         x, y, th = (float(v) for v in observation["pose"])
         gd, gb = (float(v) for v in observation["goal"])
         self.goal_xy = (x + gd * math.cos(th + gb), y + gd * math.sin(th + gb))
-        added = self._remember(observation, x, y, th)
+        added, moved = self._remember(observation, x, y, th)
         stop = np.zeros(2, np.float32)
         if self.error_flag is not None:
             self.step_count += 1
@@ -205,7 +211,7 @@ class PlannerPolicy:
             self.error_flag = "timeout"
             self.step_count += 1
             return stop, state
-        if self._needs_plan(added, x, y):
+        if self._needs_plan(added, moved, x, y):
             self._plan(x, y, th)
             if self.error_flag is not None:
                 self.step_count += 1
@@ -215,46 +221,62 @@ class PlannerPolicy:
         return action, state
 
     # ---------------------------------------------------------------- internals
-    def _remember(self, obs: dict[str, np.ndarray], x: float, y: float, th: float) -> bool:
+    def _remember(
+        self, obs: dict[str, np.ndarray], x: float, y: float, th: float
+    ) -> tuple[bool, bool]:
+        """Merge the current detections into memory.
+
+        Returns:
+            (added, moved): whether an obstacle was added, and whether a remembered one was
+            re-estimated so that its edge moved outward by more than 1 cm somewhere (a big
+            crater first glimpsed at its rim grows as more of it is seen).
+        """
         mask = obs["detection_mask"] > 0.5
         if not mask.any():
-            return False
+            return False, False
         rng = obs["detection_range_m"][mask].astype(np.float64)
         brg = obs["detection_bearing_rad"][mask].astype(np.float64)
         rad = obs["detection_radius_m"][mask].astype(np.float64)
         wx = x + rng * np.cos(th + brg)
         wy = y + rng * np.sin(th + brg)
-        added = False
+        added = moved = False
         for px, py, pr in zip(wx, wy, rad, strict=True):
             if self.memory.shape[0]:
                 d = np.hypot(self.memory[:, 0] - px, self.memory[:, 1] - py)
                 j = int(np.argmin(d))
                 if d[j] <= self.merge_radius_m + 0.25 * max(self.memory[j, 2], pr):
                     n = self._counts[j]
-                    self.memory[j] = (self.memory[j] * n + (px, py, pr)) / (n + 1)
+                    old = self.memory[j].copy()
+                    self.memory[j] = (old * n + (px, py, pr)) / (n + 1)
                     self._counts[j] = n + 1
+                    shift = math.hypot(*(self.memory[j, :2] - old[:2]))
+                    moved |= self.memory[j, 2] + shift - old[2] > 0.01
                     continue
             self.memory = np.vstack([self.memory, (px, py, pr)])
             self._counts = np.append(self._counts, 1.0)
             added = True
-        return added
+        return added, moved
 
     def _planning_obstacles(
         self, x: float | None = None, y: float | None = None, margin_m: float | None = None
     ) -> np.ndarray:
         """Remembered discs inflated by the safety margin (default `safety_margin_m`).
 
-        Given the rover position, the margin of an obstacle is cut back where it would put
-        the rover's own disc inside the inflated obstacle (slip or a noisy sighting can
+        The margin is ``margin_m + size_margin_frac * radius`` (the camera's size estimate
+        errs in proportion to the size). Given the rover position, an obstacle is cut back
+        where it would put the rover's own disc inside it (slip or a noisy sighting can
         bring the rover closer than the margin); a planner would otherwise see its start in
         collision and report no path while the rover is in fact clear.
         """
         margin = self.safety_margin_m if margin_m is None else margin_m
         obs = self.memory.copy()
-        obs[:, 2] += margin
+        if margin > 0:
+            obs[:, 2] += margin + self.size_margin_frac * self.memory[:, 2]
         if x is not None and obs.shape[0]:
+            # The rover stands here without touching anything, so no obstacle can reach its
+            # disc: a remembered disc that does is a measurement error and is cut back.
             room = np.hypot(obs[:, 0] - x, obs[:, 1] - y) - ROVER_RADIUS_M - 1e-3
-            obs[:, 2] = np.maximum(np.minimum(obs[:, 2], room), self.memory[:, 2])
+            obs[:, 2] = np.where(room < obs[:, 2], np.maximum(room, 1e-3), obs[:, 2])
         return obs
 
     def _planning_bounds(self, margin_m: float) -> tuple[float, float, float, float]:
@@ -264,12 +286,12 @@ class PlannerPolicy:
         x0, y0, x1, y1 = self.bounds
         return (x0 + inset, y0 + inset, x1 - inset, y1 - inset)
 
-    def _needs_plan(self, added: bool, x: float, y: float) -> bool:
+    def _needs_plan(self, added: bool, moved: bool, x: float, y: float) -> bool:
         if self.path is None:
             return True
-        if added:
-            if self.replan == "new_obstacle":
-                return True
+        if added and self.replan == "new_obstacle":
+            return True
+        if added or moved:
             remaining = np.vstack([(x, y), self.path[self._target_idx :]])
             if first_blocked_segment(remaining, self._planning_obstacles(), ROVER_RADIUS_M) >= 0:
                 return True

@@ -19,9 +19,13 @@ of known size; we report the centre so that a detection is the obstacle disc its
 Modes
 -----
 * ``virtual``: perfect detection inside the cone (the paper's virtual-detection field tests).
-* ``camera``: each seen obstacle is missed with probability ``camera_miss_prob``; otherwise
-  range noise ``N(0, (sigma_m + frac * d)^2)``, bearing noise ``N(0, sigma_bearing^2)`` and a
-  relative size error ``N(0, sigma_size^2)`` (radius clipped to >= 1 cm). No false positives.
+* ``camera``: each seen obstacle is missed with probability ``camera_miss_prob``. Otherwise
+  the camera measures what it can see, the range to the obstacle's nearest surface
+  ``s = d - r``, with noise ``N(0, (sigma_m + frac * s)^2)``, the bearing with noise
+  ``N(0, sigma_bearing^2)``, and the size with a relative error ``N(0, sigma_size^2)``
+  (radius clipped to >= 1 cm); the reported range to the centre is the measured surface
+  range plus the estimated radius. So the near edge of a large crater is located as well
+  as a small rock, while its far extent is uncertain. No false positives.
 * ``wide``: ``virtual`` with an 8 m, 360 deg preset.
 * ``oracle``: every obstacle of the map, no occlusion, no noise (for offline use).
 """
@@ -162,8 +166,10 @@ class CameraNoise:
         for k, (i, d, bearing) in enumerate(seen):
             if u[k] < self.miss_prob:
                 continue
-            rng_m = max(0.0, d + (self.range_sigma_m + self.range_sigma_frac * d) * z[k, 0])
+            r_true = float(radii[i])
+            surface = max(0.0, d - r_true)
+            surface += (self.range_sigma_m + self.range_sigma_frac * surface) * z[k, 0]
             b = wrap_angle(bearing + self.bearing_sigma_rad * z[k, 1])
-            r = max(0.01, float(radii[i]) * (1.0 + self.radius_sigma_frac * z[k, 2]))
-            out.append((i, rng_m, b, r))
+            r = max(0.01, r_true * (1.0 + self.radius_sigma_frac * z[k, 2]))
+            out.append((i, max(0.0, surface) + r, b, r))
         return out

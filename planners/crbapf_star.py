@@ -21,14 +21,14 @@ from planners.rapf import RAPF_DEFAULTS, chunked_path_is_clear, min_wall_m
 #: Tuned defaults; CRBAPFStar's docstring says what each is and how it was found.
 CRBAPF_DEFAULTS: dict[str, float] = {
     "n_bacteria": 16,
-    "step_m": RAPF_DEFAULTS["step_m"],
+    "step_m": 0.20,
     "alpha_a": RAPF_DEFAULTS["alpha_a"],
     "mu_a": RAPF_DEFAULTS["mu_a"],
     "alpha_o": RAPF_DEFAULTS["alpha_o"],
     "mu_o": RAPF_DEFAULTS["mu_o"],
     "rho_l_m": RAPF_DEFAULTS["rho_l_m"],
     "rho_u_m": RAPF_DEFAULTS["rho_u_m"],
-    "random_walk_steps": 20,
+    "random_walk_steps": 3,
 }
 
 
@@ -47,10 +47,10 @@ class CRBAPFStar(Planner):
 
     Changing radii (our reading; the paper only names the idea): when no bacterium at the
     nominal radius ``step_m`` is admissible, the bacteria circle is regenerated at
-    ``radius_factors`` times that radius (2x, then 3x), where a bacterium must also meet
-    eq. 15 and be reachable by a straight move that keeps the rover disc clear (exact
-    segment test). The radius returns to nominal after every step taken. Only if every
-    radius fails is the point a local minimum.
+    ``radius_factors`` times that radius (default: once, at 2x), where a bacterium must
+    also meet eq. 15 and be reachable by a straight move that keeps the rover disc clear
+    (exact segment test). The radius returns to nominal after every step taken. Only if
+    every radius fails is the point a local minimum.
 
     Random walk technique: at a local minimum the robot moves ``random_walk_steps``
     times to a uniformly chosen bacterium (nominal radius) among those with finite
@@ -64,17 +64,22 @@ class CRBAPFStar(Planner):
     ``max_potential_evals`` or ``max_time_s`` (safety net) runs out, "no_path" when the
     start overlaps an obstacle or a random walk finds no bacterium with finite potential.
 
-    Parameters the paper leaves open (value, unit, how found; tuning seeds
-    1_000_000-1_000_199 only, `scripts/tune_planners.py`):
+    Parameters the paper leaves open (value, unit, how found). "Tuned": chosen by
+    `scripts/tune_planners.py --planner crbapf_star_rwt` (24 random trials, 50 maps per
+    scenario, tuning seeds 1_000_000-1_000_199 only, same score as RAPF):
 
-    * ``n_bacteria`` N_B = 16: tuned among 8, 12, 16 (the paper notes oscillations for
-      low N_B with fixed angles).
-    * ``step_m`` rho_b = 0.20 m, ``alpha_a`` = 1, ``mu_a`` = 1e-3 m^-2,
-      ``alpha_o`` = 0.05, ``mu_o`` = 40 m^-2, ``rho_l_m`` = 0.25 m (raised to
-      `planners.rapf.min_wall_m` if needed), ``rho_u_m`` = 0.50 m: the same Gaussian
-      field as RAPF so that the two differ only where the paper says they do.
-    * ``radius_factors`` = (2, 3): the changing radii.
-    * ``random_walk_steps`` = 20 steps: length of one random walk; tuned.
+    * Gaussian field ``alpha_a`` = 1, ``mu_a`` = 7e-4 m^-2, ``alpha_o`` = 0.007,
+      ``mu_o`` = 27.5 m^-2, ``rho_l_m`` = 0.207 m (raised to `planners.rapf.min_wall_m`,
+      0.2236 m at this step), ``rho_u_m`` = 0.95 m: RAPF's, so that the two planners
+      differ only where the paper says they do. (A search with these free too,
+      ``--planner crbapf_star``, 40 trials on 30 maps, found nothing better.)
+    * ``n_bacteria`` N_B = 16: tuned among 8, 12, 16.
+    * ``step_m`` rho_b = 0.20 m: tuned among 0.10-0.25 m.
+    * ``radius_factors`` = (2,): tuned among (2,), (2, 3), (2, 4, 8).
+    * ``random_walk_steps`` = 3 steps: tuned among 3-40. The trade-off is steep: 40
+      steps reach ~100 % of tuning maps with paths twice the optimum, 3 steps 80-86 %
+      with paths ~15 % longer (the score prefers the latter; the paper reports
+      80-83 % and 10-15 % over A* for CRBAPF*).
     * ``goal_margin_m`` = None (the goal radius), ``max_random_walks`` = 300,
       ``max_potential_evals`` = 300_000, ``max_time_s`` = 10 s: as RAPF.
     * ``seed`` = 0: seed of the random walk's generator.
@@ -92,7 +97,7 @@ class CRBAPFStar(Planner):
         mu_o: float = CRBAPF_DEFAULTS["mu_o"],
         rho_l_m: float = CRBAPF_DEFAULTS["rho_l_m"],
         rho_u_m: float = CRBAPF_DEFAULTS["rho_u_m"],
-        radius_factors: tuple[float, ...] = (2.0, 3.0),
+        radius_factors: tuple[float, ...] = (2.0,),
         random_walk_steps: int = CRBAPF_DEFAULTS["random_walk_steps"],
         goal_margin_m: float | None = None,
         max_random_walks: int = 300,

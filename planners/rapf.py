@@ -18,17 +18,16 @@ from planners.potentials import GaussianParams, LocalGaussianField, gaussian_tot
 
 #: Tuned defaults; RAPF's docstring says what each is and how it was found.
 RAPF_DEFAULTS: dict[str, float] = {
-    "n_bacteria": 8,
-    "step_m": 0.20,
+    "step_m": 0.10,
     "alpha_a": 1.0,
-    "mu_a": 1.0e-3,
-    "alpha_o": 0.05,
-    "mu_o": 40.0,
-    "rho_l_m": 0.25,
-    "rho_u_m": 0.50,
+    "mu_a": 7.0e-4,
+    "alpha_o": 0.007,
+    "mu_o": 27.5,
+    "rho_l_m": 0.207,
+    "rho_u_m": 0.95,
     "artificial_radius_m": 0.0,
-    "artificial_alpha": 0.05,
-    "artificial_mu": 4.0,
+    "artificial_alpha": 0.15,
+    "artificial_mu": 6.0,
     "artificial_rho_u_m": 1.5,
 }
 
@@ -94,23 +93,32 @@ class RAPF(Planner):
     when the start overlaps an obstacle (or, never seen, if a path reached the target but
     failed the exact clearance check).
 
-    Parameters the paper leaves open (value, unit, how found; tuned with
-    `scripts/tune_planners.py` on tuning seeds 1_000_000-1_000_199 only):
+    Parameters the paper leaves open (value, unit, how found). "Tuned" means chosen by
+    `scripts/tune_planners.py` on tuning seeds 1_000_000-1_000_199 only (three random
+    searches: 80 wide trials on 50 maps per scenario, 50 narrower trials with rho_l
+    free on 50 maps, 40 trials at step 0.10 m on 100 maps; score = success - 0.5 (length
+    ratio to the exact optimum - 1) - 0.002 median ms), then rounded and re-checked:
 
     * ``n_bacteria`` N_B = 8: the paper's value for RAPF.
-    * ``step_m`` = 0.20 m: bacteria radius rho_B = StepSize; tuned. (The paper's 610
-      evaluations per 3 m with N_B = 8 imply ~0.04 m by eq. 21.)
+    * ``step_m`` = 0.10 m: bacteria radius rho_B = StepSize. Tuned among 0.10-0.25 m:
+      smaller steps allow a lower wall (below) and shorter paths; 0.10 m gave 4-5 %
+      over the optimum against 5-7 % at 0.20-0.25 m for ~1.3x the time. (The paper's
+      610 evaluations per 3 m with N_B = 8 imply ~0.04 m by eq. 21.)
     * ``alpha_a`` = 1 (dimensionless): sets the potentials' scale; only ratios matter.
-    * ``mu_a`` = 1e-3 m^-2: ``mu_a d_t`` stays of order 1 over the 37 m diagonal, so
-      the attraction never flattens out far from the target; tuned.
-    * ``alpha_o`` = 0.05, ``mu_o`` = 40 m^-2: repulsion height and width; tuned.
-    * ``rho_l_m`` = 0.25 m: the infinite wall (surface distance). It must be at least
-      `min_wall_m` (0.224 m for a 0.20 m rover and 0.20 m step) so that straight
-      steps keep the whole rover disc clear; `_plan` raises it to that bound if needed.
-    * ``rho_u_m`` = 0.50 m: influence limit; tuned.
-    * ``artificial_radius_m`` = 0 m, ``artificial_alpha`` = 0.05,
-      ``artificial_mu`` = 4 m^-2, ``artificial_rho_u_m`` = 1.5 m (3 sigma, so the cut
-      is a 1e-4 step): artificial obstacle; tuned.
+    * ``mu_a`` = 7e-4 m^-2: tuned (range 2e-4-5e-3); ``mu_a d_t`` stays below ~1 over the
+      37 m diagonal, so the attraction never flattens out far from the target.
+    * ``alpha_o`` = 0.007 (dimensionless), ``mu_o`` = 27.5 m^-2: repulsion height and
+      width; tuned. The best repulsion is weak: it turns the robot along walls while
+      letting it pass gaps barely wider than the wall.
+    * ``rho_l_m`` = 0.207 m: the infinite wall (surface distance); tuned towards its
+      lower bound `min_wall_m` (0.2062 m for a 0.20 m rover and 0.10 m step), below
+      which a straight step could clip the rover disc; `_plan` raises rho_l to that bound
+      when a problem's rover or the step needs it (``info["rho_l_m"]``).
+    * ``rho_u_m`` = 0.95 m: influence limit; tuned (0.3-1.0 m). At 0.95 m the cut is a
+      1.2e-13 step, i.e. no step at all.
+    * ``artificial_radius_m`` = 0 m, ``artificial_alpha`` = 0.15 (dimensionless),
+      ``artificial_mu`` = 6 m^-2, ``artificial_rho_u_m`` = 1.5 m: the artificial
+      obstacle; alpha and mu tuned, rho_u fixed where the bump has fallen to 1e-6.
     * ``goal_margin_m`` = None: GoalMargin; None means the problem's goal radius (0.5 m
       in the paper), so the path ends inside the goal disc. Never larger than it.
     * ``progress_window`` = 150 steps, ``progress_min_m`` = 0.5 m: the no-progress

@@ -77,6 +77,16 @@ SPACES = {
             "artificial_mu": ("log", 1.5, 10.0),
         },
     ),
+    # CRBAPF*: stage 1 with RAPF's Gaussian field, stage 2 with the field free too
+    "crbapf_star_rwt": (
+        CRBAPFStar,
+        {
+            "n_bacteria": ("choice", [8, 12, 16]),
+            "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
+            "random_walk_steps": ("choice", [3, 5, 10, 20, 40]),
+            "radius_factors": ("choice", [(2.0,), (2.0, 3.0), (2.0, 4.0, 8.0)]),
+        },
+    ),
     "crbapf_star": (
         CRBAPFStar,
         {
@@ -84,6 +94,11 @@ SPACES = {
             "step_m": ("choice", [0.1, 0.15, 0.2, 0.25]),
             "random_walk_steps": ("choice", [3, 5, 10, 20, 40]),
             "radius_factors": ("choice", [(2.0,), (2.0, 3.0), (2.0, 4.0, 8.0)]),
+            "mu_a": ("log", 2e-4, 5e-3),
+            "alpha_o": ("log", 0.005, 0.5),
+            "mu_o": ("log", 5.0, 200.0),
+            "rho_l_m": ("lin", 0.2, 0.3),
+            "rho_u_m": ("lin", 0.3, 1.0),
         },
     ),
 }

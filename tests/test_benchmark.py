@@ -195,7 +195,7 @@ def test_jobs_1_and_2_give_identical_tables(reference, tmp_path):
 
 def test_resume_after_kill_9(reference, tmp_path):
     """SIGKILL a running CLI once some records exist; the rerun completes the same table."""
-    maps = 6  # long enough to be killed mid-run
+    maps = 10  # long enough to be killed mid-run
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "agents.cli", "benchmark", "--scenarios", "A", "--policies",
            POLICIES, "--maps", str(maps), "--out", str(out), "--quiet", "--no-plots"]  # fmt: skip

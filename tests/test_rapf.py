@@ -54,6 +54,7 @@ def test_free_space_goes_straight_and_counts_eq21():
     prob = PlanningProblem((2.0, 2.0), (5.0, 2.0), 0.1, np.zeros((0, 3)))
     r = RAPF(step_m=0.2).plan(prob)
     assert r.success and r.status == "reached"
+    assert r.path.shape[1] == 2
     np.testing.assert_allclose(r.path[:, 1], 2.0)
     steps = r.path.shape[0] - 1
     assert steps == math.ceil((3.0 - 0.1) / 0.2 - 1e-9)
@@ -104,7 +105,7 @@ def test_start_in_obstacle_is_no_path():
 
 
 def test_wall_is_raised_to_keep_segments_clear():
-    r = RAPF(rho_l_m=0.1, rho_u_m=0.4).plan(cup_problem())
+    r = RAPF(step_m=0.2, rho_l_m=0.1, rho_u_m=0.4).plan(cup_problem())
     assert r.info["rho_l_m"] >= min_wall_m(0.2, 0.2)
     if r.success:
         assert path_is_clear(r.path, cup_obstacles(), 0.2)

@@ -63,13 +63,18 @@ def test_results_are_nearest_surface_first():
 def test_camera_noise_statistics_and_misses():
     noise = CameraNoise(0.02, 0.05, math.radians(2.0), 0.1, miss_prob=0.1)
     rng = np.random.default_rng(0)
-    seen = [(0, 0.5, 0.0)] * 20000
+    seen = [(0, 0.6, 0.0)] * 20000  # centre 0.6 m away, radius 0.1: surface at 0.5 m
     out = noise.measure(rng, seen, np.array([0.1]))
     assert len(out) / len(seen) == pytest.approx(0.9, abs=0.01)
     r = np.array([o[1] for o in out])
     b = np.array([o[2] for o in out])
     rad = np.array([o[3] for o in out])
-    assert r.mean() == pytest.approx(0.5, abs=0.002)
-    assert r.std() == pytest.approx(0.02 + 0.05 * 0.5, rel=0.05)
+    surface = r - rad  # what the camera measured
+    assert surface.mean() == pytest.approx(0.5, abs=0.002)
+    assert surface.std() == pytest.approx(0.02 + 0.05 * 0.5, rel=0.05)
     assert b.std() == pytest.approx(math.radians(2.0), rel=0.05)
     assert rad.std() == pytest.approx(0.01, rel=0.05)
+    # A big crater's near edge is located as well as a small rock's.
+    big = noise.measure(rng, [(0, 2.0, 0.0)] * 5000, np.array([1.5]))
+    edge = np.array([o[1] - o[3] for o in big])
+    assert edge.std() == pytest.approx(0.02 + 0.05 * 0.5, rel=0.06)
