@@ -28,6 +28,7 @@ import hashlib
 import json
 import math
 import os
+import socket
 import sqlite3
 import sys
 import threading
@@ -532,6 +533,7 @@ def _run_ray(
         if address is None:
             kwargs["num_cpus"] = jobs
         else:
+            _check_reachable(address)
             kwargs["address"] = address
         try:
             ray.init(**kwargs)
@@ -555,6 +557,18 @@ def _run_ray(
     finally:
         if started:
             ray.shutdown()
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on a HOST:PORT nobody listens on (Ray itself retries for minutes)."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto" and other forms Ray understands: leave them to Ray
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as e:
+        raise BenchmarkError(f"cannot reach a Ray cluster at {address}: {e}") from e
 
 
 # --------------------------------------------------------------------------- progress

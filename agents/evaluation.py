@@ -9,7 +9,9 @@ comparisons). The field's digest is recorded so that the pairing can be checked.
 
 Every column of a record except the wall-clock timings (`TIMING_FIELDS`) is a
 deterministic function of the episode's name and settings: the env and the policy are
-built fresh for each episode and draw from no global random state.
+built fresh for each episode and draw from no global random state. One caveat: the planners
+carry wall-clock safety nets (``max_time_s`` = 10 s per call, far above any call seen); a
+call that hit one would make its episode depend on the machine's speed.
 
 Metrics (paper section IV-B, with our precise definitions):
 

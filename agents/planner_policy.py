@@ -20,8 +20,8 @@ Planning uses the remembered discs inflated by ``safety_margin_m + size_margin_f
 the rover radius 0.20 m, map bounds inset by the rover radius and the margin (the planners
 bound the rover centre, the map edge bounds the footprint), and a goal disc shrunk by
 ``goal_inset_m`` so that the walked path really ends inside the goal. If a planning call
-fails with the margin, it is repeated once without it (a gap can be wide enough for the
-rover but not for the rover plus two margins); both calls are logged and timed.
+fails with the margin, it is repeated once with half of it (a gap can be wide enough for
+the rover but not for the rover plus two margins); both calls are logged and timed.
 
 Execution safeguard (the paper's): after each plan, the time to walk it is estimated from
 the path length at full speed plus the turning time at the full turn rate, with a 100 %
@@ -44,7 +44,7 @@ import numpy as np
 from lunar_nav_env.rover import ROVER_RADIUS_M
 from planners import PlanningProblem, PlanResult, make_planner
 from planners.base import Planner
-from planners.geometry import first_blocked_segment, point_segment_distance
+from planners.geometry import first_blocked_segment
 
 
 @dataclass
@@ -100,7 +100,7 @@ class PlannerPolicy:
         size_margin_frac: float = 0.10,
         goal_inset_m: float = 0.15,
         merge_radius_m: float = 0.10,
-        lookahead_m: float = 0.30,
+        lookahead_m: float = 0.15,
         turn_in_place_rad: float = 0.5,
         max_deviation_m: float = 0.30,
         time_margin: float = 2.0,
@@ -260,18 +260,18 @@ class PlannerPolicy:
     def _planning_obstacles(
         self, x: float | None = None, y: float | None = None, margin_m: float | None = None
     ) -> np.ndarray:
-        """Remembered discs inflated by the safety margin (default `safety_margin_m`).
+        """Remembered discs inflated by a margin (default `safety_margin_m`).
 
-        The margin is ``margin_m + size_margin_frac * radius`` (the camera's size estimate
-        errs in proportion to the size). Given the rover position, an obstacle is cut back
+        The margin is ``margin_m + size_margin_frac * radius`` at the full margin, scaled
+        down with ``margin_m`` (the camera's size estimate errs in proportion to the size). Given the rover position, an obstacle is cut back
         where it would put the rover's own disc inside it (slip or a noisy sighting can
         bring the rover closer than the margin); a planner would otherwise see its start in
         collision and report no path while the rover is in fact clear.
         """
         margin = self.safety_margin_m if margin_m is None else margin_m
         obs = self.memory.copy()
-        if margin > 0:
-            obs[:, 2] += margin + self.size_margin_frac * self.memory[:, 2]
+        scale = margin / self.safety_margin_m if self.safety_margin_m > 0 else 0.0
+        obs[:, 2] += margin + scale * self.size_margin_frac * self.memory[:, 2]
         if x is not None and obs.shape[0]:
             # The rover stands here without touching anything, so no obstacle can reach its
             # disc: a remembered disc that does is a measurement error and is cut back.
@@ -295,17 +295,22 @@ class PlannerPolicy:
             remaining = np.vstack([(x, y), self.path[self._target_idx :]])
             if first_blocked_segment(remaining, self._planning_obstacles(), ROVER_RADIUS_M) >= 0:
                 return True
-        seg = self.path[max(self._target_idx - 1, 0) : self._target_idx + 1]
-        if seg.shape[0] == 2:
-            dev = float(point_segment_distance(np.array([[x, y]]), seg[:1], seg[1:])[0, 0])
-            if dev > self.max_deviation_m:
+        i = self._target_idx
+        if i >= 1:
+            # Distance from the rover to the segment it is following (scalar: every step).
+            (ax, ay), (bx, by) = self.path[i - 1], self.path[i]
+            dx, dy = bx - ax, by - ay
+            den = dx * dx + dy * dy
+            t = 0.0 if den == 0 else min(1.0, max(0.0, ((x - ax) * dx + (y - ay) * dy) / den))
+            if math.hypot(x - ax - t * dx, y - ay - t * dy) > self.max_deviation_m:
                 return True
         return False
 
     def _plan(self, x: float, y: float, th: float) -> None:
         # With the safety margin first; if that closes every passage (a gap narrower than
-        # the rover plus two margins), once more without it, as a cautious driver would.
-        margins = (self.safety_margin_m, 0.0) if self.safety_margin_m > 0 else (0.0,)
+        # the rover plus two margins), once more with half of it. Never with none: a path
+        # that grazes an obstacle at exactly the rover radius is hit under slip and noise.
+        margins = (self.safety_margin_m, 0.5 * self.safety_margin_m)
         for margin in margins:
             result = self._plan_once(x, y, margin)
             if result.success:

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import path_is_clear, segment_hits_circles
+from planners.geometry import path_is_clear, segment_hits_circles, shortcut_path
 
 SQRT2 = math.sqrt(2.0)
 #: Largest ratio octile / Euclidean norm (at 22.5°): sqrt(4 - 2 sqrt 2).
@@ -286,29 +286,8 @@ class AStar(Planner):
         path = path[keep]
         info["length_grid_m"] = float(g[virt])
         if self.smooth:
-            path = _shortcut(path, circles)
+            path = shortcut_path(path, problem.obstacles, rover, window=None)
         if not path_is_clear(path, obs, rover, problem.bounds):  # guarded by construction
             info["reason"] = "internal: grid path failed the exact clearance check"
             return PlanResult(False, path, "no_path", n_expansions=n_exp, info=info)
         return PlanResult(True, path, "reached", n_expansions=n_exp, info=info)
-
-
-def _shortcut(path: np.ndarray, circles: np.ndarray) -> np.ndarray:
-    """Greedy line-of-sight shortcutting: from each kept vertex jump to the farthest visible.
-
-    Args:
-        path: (M, 2) clear polyline.
-        circles: (N, 3) obstacles inflated by the rover radius.
-
-    Returns:
-        (K, 2) polyline with K <= M, same end points, clear by the exact segment test.
-    """
-    keep = [0]
-    i, m = 0, path.shape[0]
-    while i < m - 1:
-        j_all = np.arange(i + 1, m)
-        ok = ~segment_hits_circles(np.broadcast_to(path[i], (j_all.size, 2)), path[j_all], circles)
-        ok[0] = True  # the original segment is clear
-        i = int(j_all[np.flatnonzero(ok)[-1]])
-        keep.append(i)
-    return path[keep]

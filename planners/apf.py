@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import ends_in_goal, path_is_clear
+from planners.geometry import ends_in_goal, path_is_clear_chunked
 from planners.potentials import (
     quadratic_attractive,
     quadratic_attractive_grad,
@@ -100,33 +100,6 @@ def segment_is_clear(p: np.ndarray, q: np.ndarray, discs: np.ndarray) -> bool:
     return bool((apx * apx + apy * apy >= r * r).all())
 
 
-def path_is_clear_local(
-    path: np.ndarray,
-    obstacles: np.ndarray,
-    rover_radius: float,
-    bounds: tuple[float, float, float, float],
-    chunk: int = 64,
-) -> bool:
-    """`planners.geometry.path_is_clear`, run chunk by chunk on the obstacles near each chunk.
-
-    An obstacle more than ``rover_radius`` from a chunk's bounding box cannot touch the
-    chunk, so dropping it leaves the exact check unchanged; the result equals
-    ``path_is_clear(path, obstacles, rover_radius, bounds)`` at a fraction of the cost.
-    """
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    if path.shape[0] < 2 or obstacles.shape[0] == 0:
-        return path_is_clear(path, obstacles, rover_radius, bounds)
-    for i in range(0, path.shape[0] - 1, chunk):
-        piece = path[i : i + chunk + 1]
-        lo, hi = piece.min(axis=0), piece.max(axis=0)
-        dx = np.maximum(np.maximum(lo[0] - obstacles[:, 0], obstacles[:, 0] - hi[0]), 0.0)
-        dy = np.maximum(np.maximum(lo[1] - obstacles[:, 1], obstacles[:, 1] - hi[1]), 0.0)
-        near = obstacles[np.hypot(dx, dy) <= obstacles[:, 2] + rover_radius + 1e-6]
-        if not path_is_clear(piece, near, rover_radius, bounds):
-            return False
-    return True
-
-
 def in_bounds(x: float, y: float, bounds: tuple[float, float, float, float]) -> bool:
     """True if the point lies inside the closed rectangle `bounds`."""
     return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
@@ -179,7 +152,7 @@ def finish(
     """
     arr = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if status == "reached" and not (
-        path_is_clear_local(arr, problem.obstacles, problem.rover_radius, problem.bounds)
+        path_is_clear_chunked(arr, problem.obstacles, problem.rover_radius, problem.bounds)
         and ends_in_goal(arr, problem.goal, problem.goal_radius)
     ):
         # Should not happen (every step is checked); never report such a path as success.

@@ -14,9 +14,9 @@ import time
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import point_segment_distance
+from planners.geometry import path_is_clear_chunked, point_segment_distance
 from planners.potentials import GaussianParams, LocalGaussianField, gaussian_total_at
-from planners.rapf import RAPF_DEFAULTS, chunked_path_is_clear, min_wall_m
+from planners.rapf import RAPF_DEFAULTS, min_wall_m
 
 #: Tuned defaults; CRBAPFStar's docstring says what each is and how it was found.
 CRBAPF_DEFAULTS: dict[str, float] = {
@@ -61,8 +61,9 @@ class CRBAPFStar(Planner):
 
     Ends like `planners.rapf.RAPF`: "reached" (last point within GoalMargin and the path
     passes the exact clearance check), "local_minimum" when ``max_random_walks``,
-    ``max_potential_evals`` or ``max_time_s`` (safety net) runs out, "no_path" when the
-    start overlaps an obstacle or a random walk finds no bacterium with finite potential.
+    ``max_potential_evals`` or ``max_time_s`` (safety net) runs out, or when a random
+    walk finds no bacterium with finite potential (boxed in); "no_path" when the start
+    overlaps an obstacle.
 
     Parameters the paper leaves open (value, unit, how found). "Tuned": chosen by
     `scripts/tune_planners.py --planner crbapf_star_rwt` (24 random trials, 50 maps per
@@ -164,7 +165,7 @@ class CRBAPFStar(Planner):
             if reason:
                 info["reason"] = reason
             path = np.column_stack([px, py])
-            if status == "reached" and not chunked_path_is_clear(path, real, rr, problem.bounds):
+            if status == "reached" and not path_is_clear_chunked(path, real, rr, problem.bounds):
                 status = "no_path"
                 info["reason"] = "path failed the exact clearance check"
             info["local_minima"] = np.asarray(info["local_minima"], dtype=np.float64).reshape(-1, 2)
@@ -260,8 +261,10 @@ class CRBAPFStar(Planner):
                         if math.isfinite(jb):
                             finite.append((jb, bx, by))
                 evals_alg += nb
-                if not finite:
-                    return finish("no_path", "no bacterium with finite potential")
+                if not finite:  # boxed in: every neighbour behind a wall
+                    return finish(
+                        "local_minimum", "random walk: no bacterium with finite potential"
+                    )
                 jx, bx, by = finite[int(rng.integers(len(finite)))]
                 px.append(bx)
                 py.append(by)

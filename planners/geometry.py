@@ -240,3 +240,72 @@ def circumscribed_arc(
     ang = start_angle + d * (np.arange(n) + 0.5)
     rv = radius / np.cos(0.5 * d)
     return np.column_stack([center[0] + rv * np.cos(ang), center[1] + rv * np.sin(ang)])
+
+
+def path_is_clear_chunked(
+    path: np.ndarray,
+    obstacles: np.ndarray,
+    rover_radius: float,
+    bounds: tuple[float, float, float, float] | None = None,
+    chunk: int = 32,
+) -> bool:
+    """`planners.geometry.path_is_clear`, run chunk by chunk on the nearby discs only.
+
+    Same answer (a segment can only touch a disc that meets the bounding box of its
+    chunk grown by the rover radius), without the (segments x obstacles) cost of one
+    call on a long path.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    if path.shape[0] <= 1 or obstacles.shape[0] == 0:
+        return path_is_clear(path, obstacles, rover_radius, bounds)
+    for a in range(0, path.shape[0] - 1, chunk):
+        seg = path[a : a + chunk + 1]
+        lo, hi = seg.min(axis=0), seg.max(axis=0)
+        dx = np.maximum(np.maximum(lo[0] - obstacles[:, 0], obstacles[:, 0] - hi[0]), 0.0)
+        dy = np.maximum(np.maximum(lo[1] - obstacles[:, 1], obstacles[:, 1] - hi[1]), 0.0)
+        near = obstacles[np.hypot(dx, dy) <= obstacles[:, 2] + rover_radius + 1e-6]
+        if not path_is_clear(seg, near, rover_radius, bounds):
+            return False
+    return True
+
+
+def shortcut_path(
+    path: np.ndarray, obstacles: np.ndarray, rover_radius: float, window: int | None = 40
+) -> np.ndarray:
+    """Greedy line-of-sight shortcutting of a clear polyline (post-processing option).
+
+    From each kept vertex, jump to the farthest of the next `window` vertices that it
+    sees by a clear straight segment (exact segment-vs-disc test on the obstacles grown
+    by the rover radius); the original next vertex is always accepted.
+
+    Args:
+        path: (M, 2) clear polyline.
+        obstacles: (N, 3) discs.
+        rover_radius: rover radius in metres.
+        window: how many vertices ahead a jump may reach (None: any).
+
+    Returns:
+        (K, 2) polyline, K <= M, same end points.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    m = path.shape[0]
+    if m <= 2 or obstacles.shape[0] == 0:
+        return path[[0, -1]] if m >= 2 else path
+    circles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3).copy()
+    circles[:, 2] += rover_radius
+    keep = [0]
+    i = 0
+    while i < m - 1:
+        hi = m - 1 if window is None else min(m - 1, i + window)
+        seg = path[i : hi + 1]
+        lo_xy, hi_xy = seg.min(axis=0), seg.max(axis=0)
+        dx = np.maximum(np.maximum(lo_xy[0] - circles[:, 0], circles[:, 0] - hi_xy[0]), 0.0)
+        dy = np.maximum(np.maximum(lo_xy[1] - circles[:, 1], circles[:, 1] - hi_xy[1]), 0.0)
+        local = circles[np.hypot(dx, dy) < circles[:, 2]]
+        js = np.arange(i + 1, hi + 1)
+        ok = ~segment_hits_circles(np.broadcast_to(path[i], (js.size, 2)), path[js], local)
+        ok[0] = True
+        i = int(js[np.flatnonzero(ok)[-1]])
+        keep.append(i)
+    return path[keep]

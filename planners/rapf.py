@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from planners.base import Planner, PlanningProblem, PlanResult
-from planners.geometry import path_is_clear, path_length, segment_hits_circles
+from planners.geometry import path_is_clear_chunked, path_length, shortcut_path
 from planners.potentials import GaussianParams, LocalGaussianField, gaussian_total_at
 
 #: Tuned defaults; RAPF's docstring says what each is and how it was found.
@@ -94,10 +94,16 @@ class RAPF(Planner):
     failed the exact clearance check).
 
     Parameters the paper leaves open (value, unit, how found). "Tuned" means chosen by
-    `scripts/tune_planners.py` on tuning seeds 1_000_000-1_000_199 only (three random
-    searches: 80 wide trials on 50 maps per scenario, 50 narrower trials with rho_l
-    free on 50 maps, 40 trials at step 0.10 m on 100 maps; score = success - 0.5 (length
-    ratio to the exact optimum - 1) - 0.002 median ms), then rounded and re-checked:
+    `scripts/tune_planners.py` on tuning seeds 1_000_000-1_000_199 only, score = success
+    - 0.5 (length ratio to the exact optimum - 1) - 0.002 median ms, in three random
+    searches, then rounded and re-checked on the same tuning maps::
+
+        --planner rapf_wide --trials 80 --maps 50                    # stage 1
+        --planner rapf --trials 50 --maps 50 --search-seed 1         # stage 2, rho_l free
+        --planner rapf --trials 40 --maps 100 --search-seed 2 --set step_m=0.1 rho_l_m=0.2
+
+    (stage 1's space was then called "rapf"; it is now "rapf_wide", same ranges).
+
 
     * ``n_bacteria`` N_B = 8: the paper's value for RAPF.
     * ``step_m`` = 0.10 m: bacteria radius rho_B = StepSize. Tuned among 0.10-0.25 m:
@@ -118,11 +124,12 @@ class RAPF(Planner):
       1.2e-13 step, i.e. no step at all.
     * ``artificial_radius_m`` = 0 m, ``artificial_alpha`` = 0.15 (dimensionless),
       ``artificial_mu`` = 6 m^-2, ``artificial_rho_u_m`` = 1.5 m: the artificial
-      obstacle; alpha and mu tuned, rho_u fixed where the bump has fallen to 1e-6.
+      obstacle; alpha and mu tuned, rho_u fixed where the bump has fallen to 2e-7.
     * ``goal_margin_m`` = None: GoalMargin; None means the problem's goal radius (0.5 m
       in the paper), so the path ends inside the goal disc. Never larger than it.
     * ``progress_window`` = 150 steps, ``progress_min_m`` = 0.5 m: the no-progress
-      detector (30 m of path for 0.5 m of progress).
+      detector (15 m of path for 0.5 m of progress), a safety net: on 300 held-out
+      maps all 605 local minima were of kind (a).
     * ``max_local_minima`` = 300, ``max_potential_evals`` = 300_000,
       ``max_time_s`` = 10 s (the paper's flag): budgets.
     * ``cell_m`` = 0.5 m: obstacle bucket size (speed only, no effect on the path).
@@ -229,7 +236,17 @@ class RAPF(Planner):
         rho_l = max(p.rho_l_m, min_wall_m(rr, step) + 1e-9)
         rho_u = max(p.rho_u_m, rho_l)
         x0b, y0b, x1b, y1b = problem.bounds
-        info: dict = {"rho_l_m": rho_l, "local_minimum_kinds": []}
+        info: dict = {
+            "rho_l_m": rho_l,
+            "local_minimum_kinds": [],
+            # eq. 10 parameters of every artificial obstacle (see the class docstring)
+            "artificial_params": {
+                "alpha_o": self.artificial_alpha,
+                "mu_o": self.artificial_mu,
+                "rho_l_m": 0.0,
+                "rho_u_m": self.artificial_rho_u_m,
+            },
+        }
         minima: list[tuple[float, float]] = []
         px, py, pj, pd = [sx], [sy], [0.0], [math.hypot(gx - sx, gy - sy)]
         evals = 0
@@ -242,7 +259,7 @@ class RAPF(Planner):
             if status == "reached" and self.smooth:
                 info["length_unsmoothed_m"] = path_length(path)
                 path = shortcut_path(path, real, rr)
-            if status == "reached" and not chunked_path_is_clear(path, real, rr, problem.bounds):
+            if status == "reached" and not path_is_clear_chunked(path, real, rr, problem.bounds):
                 status = "no_path"
                 info["reason"] = "path failed the exact clearance check"
             info["local_minima"] = np.asarray(minima, dtype=np.float64).reshape(-1, 2)
@@ -337,72 +354,3 @@ class RAPF(Planner):
 def _unit(dx: float, dy: float) -> tuple[float, float]:
     norm = math.hypot(dx, dy)
     return (dx / norm, dy / norm) if norm > 0 else (1.0, 0.0)
-
-
-def shortcut_path(
-    path: np.ndarray, obstacles: np.ndarray, rover_radius: float, window: int = 40
-) -> np.ndarray:
-    """Greedy line-of-sight shortcutting of a clear polyline (post-processing option).
-
-    From each kept vertex, jump to the farthest of the next `window` vertices that it
-    sees by a clear straight segment (exact segment-vs-disc test on the obstacles grown
-    by the rover radius); the original next vertex is always accepted.
-
-    Args:
-        path: (M, 2) clear polyline.
-        obstacles: (N, 3) discs.
-        rover_radius: rover radius in metres.
-        window: how many vertices ahead a jump may reach.
-
-    Returns:
-        (K, 2) polyline, K <= M, same end points.
-    """
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    m = path.shape[0]
-    if m <= 2 or obstacles.shape[0] == 0:
-        return path[[0, -1]] if m >= 2 else path
-    circles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3).copy()
-    circles[:, 2] += rover_radius
-    keep = [0]
-    i = 0
-    while i < m - 1:
-        hi = min(m - 1, i + window)
-        seg = path[i : hi + 1]
-        lo_xy, hi_xy = seg.min(axis=0), seg.max(axis=0)
-        dx = np.maximum(np.maximum(lo_xy[0] - circles[:, 0], circles[:, 0] - hi_xy[0]), 0.0)
-        dy = np.maximum(np.maximum(lo_xy[1] - circles[:, 1], circles[:, 1] - hi_xy[1]), 0.0)
-        local = circles[np.hypot(dx, dy) < circles[:, 2]]
-        js = np.arange(i + 1, hi + 1)
-        ok = ~segment_hits_circles(np.broadcast_to(path[i], (js.size, 2)), path[js], local)
-        ok[0] = True
-        i = int(js[np.flatnonzero(ok)[-1]])
-        keep.append(i)
-    return path[keep]
-
-
-def chunked_path_is_clear(
-    path: np.ndarray,
-    obstacles: np.ndarray,
-    rover_radius: float,
-    bounds: tuple[float, float, float, float] | None = None,
-    chunk: int = 32,
-) -> bool:
-    """`planners.geometry.path_is_clear`, run chunk by chunk on the nearby discs only.
-
-    Same answer (a segment can only touch a disc that meets the bounding box of its
-    chunk grown by the rover radius), without the (segments x obstacles) cost of one
-    call on a long path.
-    """
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
-    if path.shape[0] <= 1 or obstacles.shape[0] == 0:
-        return path_is_clear(path, obstacles, rover_radius, bounds)
-    for a in range(0, path.shape[0] - 1, chunk):
-        seg = path[a : a + chunk + 1]
-        lo, hi = seg.min(axis=0), seg.max(axis=0)
-        dx = np.maximum(np.maximum(lo[0] - obstacles[:, 0], obstacles[:, 0] - hi[0]), 0.0)
-        dy = np.maximum(np.maximum(lo[1] - obstacles[:, 1], obstacles[:, 1] - hi[1]), 0.0)
-        near = obstacles[np.hypot(dx, dy) <= obstacles[:, 2] + rover_radius + 1e-6]
-        if not path_is_clear(seg, near, rover_radius, bounds):
-            return False
-    return True

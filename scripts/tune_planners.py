@@ -20,12 +20,15 @@ Examples::
 ``--seed0``, which must then lie OUTSIDE both the tuning range and the evaluation range
 0-99_999, and prints success, length ratios, median planning time next to grid A*
 (0.1 m, timed interleaved on the same maps in the same process) and the evaluations;
-scenario "field" (the paper's 3 x 4 m testbed, ~3.6 m start-goal) gives the evaluations
-for a ~3 m waypoint::
+scenario "field" (the paper's 3 x 4 m testbed, ~3.6 m start-goal) or ``--waypoint-m 3``
+(5 queries per map between clear points 3 m apart, goal radius 0.1 m) give the
+evaluations for a ~3 m waypoint::
 
     python scripts/tune_planners.py --planner rapf --validate --seed0 3000000 --maps 100
     python scripts/tune_planners.py --planner rapf --validate --seed0 3000000 --maps 200 \
         --scenarios field
+    python scripts/tune_planners.py --planner rapf --validate --seed0 3000000 --maps 40 \
+        --waypoint-m 3
 """
 
 from __future__ import annotations
@@ -34,17 +37,16 @@ import argparse
 import json
 import math
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from planners.base import PlanningProblem  # noqa: E402
-from planners.crbapf_star import CRBAPFStar  # noqa: E402
-from planners.rapf import RAPF  # noqa: E402
+from lunar_nav_env.terrain import make_field
+from planners.a_star import AStar
+from planners.base import PlanningProblem
+from planners.crbapf_star import CRBAPFStar
+from planners.rapf import RAPF
+from planners.visibility import VisibilityGraph
 
 TUNING_SEEDS = range(1_000_000, 1_000_200)
 
@@ -106,11 +108,6 @@ SPACES = {
 
 def load_problems(scenario: str, seeds: range) -> list[PlanningProblem]:
     """Planning problems (all obstacles known) for the given scenario and seeds."""
-    try:
-        from lunar_nav_env.terrain import make_field
-    except ImportError:
-        print("# lunar_nav_env.terrain missing: stand-in random-disc maps", file=sys.stderr)
-        make_field = _stand_in_field
     problems = []
     for seed in seeds:
         f = make_field(scenario, np.random.default_rng(seed))
@@ -126,44 +123,8 @@ def load_problems(scenario: str, seeds: range) -> list[PlanningProblem]:
     return problems
 
 
-def _stand_in_field(scenario: str, rng: np.random.Generator):
-    """Stand-in maps until `lunar_nav_env.terrain` exists: non-overlapping discs in
-    [5, 25]^2 of a 30 m map, craters 0.3-1.5 m and rocks 0.03-0.5 m in the paper's
-    Table III counts, start (2, 2), goal (28, 28) radius 0.5 m."""
-    from lunar_nav_env.field import Field
-
-    n_rocks, n_craters = {"A": (42, 38), "B": (88, 32), "C": (137, 24)}[scenario]
-    obs: list[tuple[float, float, float]] = []
-    kinds: list[str] = []
-    for kind, (lo, hi), n in (("crater", (0.3, 1.5), n_craters), ("rock", (0.03, 0.5), n_rocks)):
-        placed = 0
-        while placed < n:
-            r = float(rng.uniform(lo, hi))
-            x, y = (float(v) for v in rng.uniform(5.0, 25.0, 2))
-            if all(math.hypot(x - a, y - b) > r + c for a, b, c in obs):
-                obs.append((x, y, r))
-                kinds.append(kind)
-                placed += 1
-    return Field(
-        np.array(obs),
-        np.array(kinds),
-        (0.0, 0.0, 30.0, 30.0),
-        (2.0, 2.0, 0.0),
-        (28.0, 28.0),
-        0.5,
-        name=scenario,
-    )
-
-
 def reference_lengths(problems: list[PlanningProblem]) -> tuple[list[float], str]:
-    """Exact optimum lengths (VisibilityGraph), or straight-line lengths without it."""
-    try:
-        from planners.visibility import VisibilityGraph
-    except ImportError:
-        return [
-            math.hypot(p.goal[0] - p.start[0], p.goal[1] - p.start[1]) - p.goal_radius
-            for p in problems
-        ], "straight line"
+    """Exact optimum lengths (VisibilityGraph) of the problems."""
     vg = VisibilityGraph()
     out = []
     for p in problems:
@@ -232,23 +193,53 @@ def parse_set(items: list[str]) -> dict:
     return out
 
 
-def validate(cls, params: dict, scenarios: list[str], seeds: range, astar: bool) -> None:
+def waypoint_problems(
+    problems: list[PlanningProblem], seeds: range, distance_m: float, per_map: int = 5
+) -> list[PlanningProblem]:
+    """Short queries inside each map: `per_map` start points drawn uniformly in the
+    obstacle square [5, 25]^2 with 0.3 m of clearance, each with a waypoint `distance_m`
+    away in a uniform direction, also clear and on the map; goal radius 0.1 m."""
+    out = []
+    for prob, seed in zip(problems, seeds, strict=True):
+        rng = np.random.default_rng([seed, 3])
+        obs = prob.obstacles
+        made = 0
+        while made < per_map:
+            a = rng.uniform(5.0, 25.0, 2)
+            th = rng.uniform(0.0, 2.0 * math.pi)
+            b = a + distance_m * np.array([math.cos(th), math.sin(th)])
+            clear = np.hypot(*(obs[:, :2] - a).T) - obs[:, 2]
+            clear_b = np.hypot(*(obs[:, :2] - b).T) - obs[:, 2]
+            if (
+                clear.min() < 0.3
+                or clear_b.min() < 0.3
+                or not (1.0 < b[0] < 29 and 1.0 < b[1] < 29)
+            ):
+                continue
+            out.append(PlanningProblem(tuple(a), tuple(b), 0.1, obs, bounds=prob.bounds))
+            made += 1
+    return out
+
+
+def validate(
+    cls, params: dict, scenarios: list[str], seeds: range, astar: bool, waypoint_m: float = 0.0
+) -> None:
     """Held-out evaluation of one configuration (see the module docstring)."""
     planner = cls(**params)
     ref = None
     if astar:
-        from planners.a_star import AStar
-
         ref = AStar(resolution_m=0.1)
     print(f"# {planner!r}")
     print(f"# seeds {seeds.start}-{seeds.stop - 1}")
     head = (
         "scen  maps  success  ratio_mean  ratio_median  ratio_p90  t_med_ms  t_p90_ms"
-        "  astar_med_ms  speedup_med  evals_med  evals_alg1_med  lm_mean  statuses"
+        "  astar_med_ms  speedup_med  evals_med/mean  evals_alg1_med/mean  lm_mean  statuses"
     )
     print(head)
     for sc in scenarios:
         problems = load_problems(sc, seeds)
+        if waypoint_m > 0:
+            problems = waypoint_problems(problems, seeds, waypoint_m)
         refs, ref_name = reference_lengths(problems)
         succ, ratios, times, atimes, evals, evals1, lms, stat = [], [], [], [], [], [], [], {}
         for prob, lref in zip(problems, refs, strict=True):
@@ -269,7 +260,8 @@ def validate(cls, params: dict, scenarios: list[str], seeds: range, astar: bool)
             f"{sc:5s} {len(problems):5d}  {np.mean(succ) * 100:6.1f}%  {np.mean(ratios):10.4f}"
             f"  {np.median(ratios):12.4f}  {np.percentile(ratios, 90):9.4f}  {t_med:8.2f}"
             f"  {np.percentile(times, 90):8.2f}  {a_med:12.2f}  {a_med / t_med:11.1f}"
-            f"  {np.median(evals):9.0f}  {np.median(evals1):14.0f}  {np.mean(lms):7.2f}  {stat}"
+            f"  {np.median(evals):6.0f}/{np.mean(evals):<7.0f}  {np.median(evals1):9.0f}/"
+            f"{np.mean(evals1):<9.0f}  {np.mean(lms):7.2f}  {stat}"
         )
         print(
             f"#   {sc}: reference lengths from {ref_name}; mean start-goal distance "
@@ -291,14 +283,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON", help="fixed parameters")
     ap.add_argument("--validate", action="store_true", help="held-out check, see above")
     ap.add_argument("--no-astar", action="store_true", help="--validate without A* timing")
+    ap.add_argument(
+        "--waypoint-m",
+        type=float,
+        default=0.0,
+        help="--validate on waypoint queries this far apart inside each map (see above)",
+    )
     args = ap.parse_args(argv)
     seeds = range(args.seed0, args.seed0 + args.maps)
     if args.validate:
-        if (
-            seeds.start < TUNING_SEEDS.stop
-            and seeds.stop > TUNING_SEEDS.start
-            or seeds.start < 100_000
-        ):
+        overlaps_tuning = seeds.start < TUNING_SEEDS.stop and seeds.stop > TUNING_SEEDS.start
+        if overlaps_tuning or seeds.start < 100_000:
             raise SystemExit(f"--validate seeds {seeds} overlap tuning or evaluation seeds")
         validate(
             SPACES[args.planner][0],
@@ -306,6 +301,7 @@ def main(argv: list[str] | None = None) -> None:
             args.scenarios,
             seeds,
             astar=not args.no_astar,
+            waypoint_m=args.waypoint_m,
         )
         return
     if seeds.start < TUNING_SEEDS.start or seeds.stop > TUNING_SEEDS.stop:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.apf import APF, ObstacleGrid, path_is_clear_local, segment_is_clear
+from planners.apf import APF, ObstacleGrid, segment_is_clear
 from planners.base import PlanningProblem
-from planners.geometry import ends_in_goal, path_is_clear, path_length
+from planners.geometry import ends_in_goal, path_is_clear, path_is_clear_chunked, path_length
 from planners.potentials import quadratic_attractive, quadratic_repulsive
 
 ROVER_R = 0.20
@@ -146,7 +146,7 @@ def test_local_path_check_equals_the_exact_check() -> None:
         n = int(rng.integers(2, 300))
         path = np.cumsum(np.vstack([[2.0, 2.0], rng.normal(0.1, 0.1, (n - 1, 2))]), axis=0)
         exact = path_is_clear(path, obstacles, ROVER_R, BOUNDS)
-        assert path_is_clear_local(path, obstacles, ROVER_R, BOUNDS, chunk=16) == exact
+        assert path_is_clear_chunked(path, obstacles, ROVER_R, BOUNDS, chunk=16) == exact
         verdicts.append(exact)
     assert any(verdicts) and not all(verdicts)
 

@@ -87,4 +87,4 @@ def test_success_paths_clear_on_maps(scenario):
             assert path_is_clear(r.path, f.obstacles, prob.rover_radius, f.bounds)
         else:
             assert r.status in ("local_minimum", "no_path")
-    assert n_ok >= 5, f"{scenario}: {n_ok}/10"
+    assert n_ok >= 7, f"{scenario}: {n_ok}/10"  # measured 10/10 (A), 9/10 (C)
