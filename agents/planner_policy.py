@@ -11,10 +11,10 @@ This is the one place where a planner meets observations. Each step it
    replans only when the memory now blocks the remaining path), when a re-estimated
    obstacle now blocks the remaining path (a large crater grows as more of it is seen), or
    when slip has pushed the rover more than ``max_deviation_m`` off the path;
-3. follows the path with a walk-and-turn controller suited to the hexapod gait: it aims at
-   the farthest path vertex within ``max_lookahead_m`` (0.6 m) that it can reach by a
-   straight chord clear of the remembered obstacles, and at least ``lookahead_m`` (0.15 m)
-   ahead; if the heading error exceeds ``turn_in_place_rad`` it turns in place, otherwise it
+3. follows the path with a walk-and-turn controller suited to the hexapod gait: pure
+   pursuit on the first path vertex at least ``lookahead_m`` (0.3 m) ahead, or on an
+   earlier one where the straight chord to it would enter an obstacle as the planner saw
+   it; if the heading error exceeds ``turn_in_place_rad`` it turns in place, otherwise it
    walks at full speed while steering.
 
 Planning uses the remembered discs inflated by ``safety_margin_m + size_margin_frac * r``
@@ -83,7 +83,6 @@ class PlannerPolicy:
         goal_inset_m: planning aims at a goal disc this much smaller (m).
         merge_radius_m: base distance for merging repeated sightings (m).
         lookahead_m: pure-pursuit lookahead distance (m).
-        max_lookahead_m: farthest path vertex the controller may aim at by a clear chord (m).
         turn_in_place_rad: heading error above which the rover turns in place (rad).
         max_deviation_m: distance from the path that triggers a replan (m).
         time_margin: multiplier of the walking-time estimate (2.0 = the paper's 100 %).
@@ -103,8 +102,7 @@ class PlannerPolicy:
         size_margin_frac: float = 0.10,
         goal_inset_m: float = 0.15,
         merge_radius_m: float = 0.10,
-        lookahead_m: float = 0.15,
-        max_lookahead_m: float = 0.6,
+        lookahead_m: float = 0.30,
         turn_in_place_rad: float = 0.5,
         max_deviation_m: float = 0.30,
         time_margin: float = 2.0,
@@ -139,7 +137,6 @@ class PlannerPolicy:
         self.goal_inset_m = goal_inset_m
         self.merge_radius_m = merge_radius_m
         self.lookahead_m = lookahead_m
-        self.max_lookahead_m = max_lookahead_m
         self.turn_in_place_rad = turn_in_place_rad
         self.max_deviation_m = max_deviation_m
         self.time_margin = time_margin
@@ -373,32 +370,24 @@ class PlannerPolicy:
             < self.lookahead_m
         ):
             self._target_idx += 1
-        # Then aim at the farthest vertex within `max_lookahead_m` that the rover reaches by
-        # a straight chord clear of memory (rover radius + half the margin): this cuts the
-        # staircase of grid paths and the wiggles of bacteria paths, but never a corner
-        # around an obstacle. The aim only steers; progress along the path (and the
-        # deviation test) stays with `_target_idx`.
+        # Pure pursuit cuts corners; where the chord to the lookahead vertex would enter an
+        # obstacle as the planner saw it (remembered and inflated), aim at an earlier vertex
+        # (at worst the previous one, a few centimetres ahead on the path) instead.
         aim = self._target_idx
-        while aim + 1 < n and math.hypot(path[aim + 1, 0] - x, path[aim + 1, 1] - y) <= (
-            self.max_lookahead_m
-        ):
-            aim += 1
-        if aim > self._target_idx and self.memory.shape[0]:
-            mem = self.memory
-            clearance = ROVER_RADIUS_M + 0.5 * self.safety_margin_m
-            dist = np.hypot(mem[:, 0] - x, mem[:, 1] - y) - mem[:, 2]
-            near = mem[dist <= self.max_lookahead_m + clearance]
+        if aim > 0 and self.memory.shape[0]:
+            mem = self._planning_obstacles(x, y)
+            near = mem[np.hypot(mem[:, 0] - x, mem[:, 1] - y) - mem[:, 2] <= self.lookahead_m + 0.5]
             if near.shape[0]:
-                js = np.arange(self._target_idx + 1, aim + 1)
                 circles = near.copy()
-                circles[:, 2] += clearance
+                circles[:, 2] += ROVER_RADIUS_M
+                lo = max(aim - 8, 0)
+                js = np.arange(aim, lo - 1, -1)
                 hits = segment_hits_circles(
                     np.broadcast_to((x, y), (js.size, 2)), path[js], circles
                 )
-                # Only a prefix of clear chords counts (no jumping over a blocked one).
-                blocked = np.flatnonzero(hits)
-                if blocked.size:
-                    aim = int(js[blocked[0] - 1]) if blocked[0] > 0 else self._target_idx
+                if hits[0]:
+                    clear = np.flatnonzero(~hits)
+                    aim = int(js[clear[0]]) if clear.size else int(js[-1])
         tx, ty = path[aim]
         err = _wrap(math.atan2(ty - y, tx - x) - th)
         max_turn = self.max_turn_rate_radps * self.decision_period_s

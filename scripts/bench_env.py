@@ -39,8 +39,9 @@ def steps_per_second(env: gym.Env, n_steps: int, seed: int) -> float:
     if env.spec.id.startswith("LunarNav"):
         rng = np.random.default_rng(seed)
         actions = list(
-            np.column_stack([rng.uniform(0.5, 1.0, n_steps), rng.uniform(-1.0, 1.0, n_steps)])
-            .astype(np.float32)
+            np.column_stack(
+                [rng.uniform(0.5, 1.0, n_steps), rng.uniform(-1.0, 1.0, n_steps)]
+            ).astype(np.float32)
         )
     else:
         env.action_space.seed(seed)

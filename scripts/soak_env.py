@@ -36,9 +36,9 @@ def main(argv: list[str] | None = None) -> int:
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     # Forward-biased random walk: crosses the field, hits things, resets often.
-    actions = np.column_stack(
-        [rng.uniform(0.5, 1.0, 4096), rng.uniform(-1.0, 1.0, 4096)]
-    ).astype(np.float32)
+    actions = np.column_stack([rng.uniform(0.5, 1.0, 4096), rng.uniform(-1.0, 1.0, 4096)]).astype(
+        np.float32
+    )
     t0 = time.perf_counter()
     episodes = 0
     print(f"{'steps':>9} {'episodes':>8} {'rss_MiB':>8} {'elapsed_s':>9}")
