@@ -46,8 +46,14 @@ def problem_for(field) -> PlanningProblem:
     )
 
 
-def waypoint_evals(planner, field, distance_m: float = 3.0) -> int | None:
-    """Potential evaluations to plan to a waypoint `distance_m` from the start (None: failed)."""
+def waypoint_evals(planner, field, distance_m: float = 3.0) -> tuple[int, int] | None:
+    """Potential evaluations to plan to a waypoint `distance_m` from the start.
+
+    Returns:
+        (computed, Algorithm 1 as printed) counts, or None if planning failed. RAPF
+        evaluates bacteria lazily (same path, fewer points); the second count is what
+        Algorithm 1 computes, N_B per step (eq. 21), the figure comparable to the paper's.
+    """
     sx, sy = field.start[:2]
     gx, gy = field.goal
     d = math.hypot(gx - sx, gy - sy)
@@ -55,7 +61,9 @@ def waypoint_evals(planner, field, distance_m: float = 3.0) -> int | None:
     res = planner.plan(
         PlanningProblem((sx, sy), (wx, wy), 0.1, field.obstacles, ROVER_RADIUS_M, field.bounds)
     )
-    return res.n_potential_evals if res.success else None
+    if not res.success:
+        return None
+    return res.n_potential_evals, int(res.info.get("n_potential_evals_algorithm1", 0))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,8 +131,15 @@ def main(argv: list[str] | None = None) -> int:
                 "planner": "Visibility (exact reference)",
                 "maps": args.maps,
                 "time_ms_median": float(np.median(opt_times) * 1e3),
-                "rapf_3m_waypoint_evals_mean": float(np.mean(wp_evals)) if wp_evals else None,
-                "rapf_3m_waypoint_evals_median": float(np.median(wp_evals)) if wp_evals else None,
+                "rapf_3m_waypoint_evals_median": (
+                    float(np.median([w[0] for w in wp_evals])) if wp_evals else None
+                ),
+                "rapf_3m_waypoint_evals_alg1_mean": (
+                    float(np.mean([w[1] for w in wp_evals])) if wp_evals else None
+                ),
+                "rapf_3m_waypoint_evals_alg1_median": (
+                    float(np.median([w[1] for w in wp_evals])) if wp_evals else None
+                ),
             }
         )
 
@@ -162,10 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                 by[(scenario, "A*")]["time_ms_median"] / by[(scenario, "RAPF")]["time_ms_median"]
             )
             line += f"; A* / RAPF median planning time = {ratio:.1f}x"
-        if ref["rapf_3m_waypoint_evals_mean"] is not None:
+        if ref["rapf_3m_waypoint_evals_median"] is not None:
             line += (
-                f"; RAPF evals to a 3 m waypoint: mean {ref['rapf_3m_waypoint_evals_mean']:.0f},"
-                f" median {ref['rapf_3m_waypoint_evals_median']:.0f} (paper: 610)"
+                "; RAPF potential evaluations to a 3 m waypoint: Algorithm 1 count median "
+                f"{ref['rapf_3m_waypoint_evals_alg1_median']:.0f}, mean "
+                f"{ref['rapf_3m_waypoint_evals_alg1_mean']:.0f} (paper: 610 on average), "
+                f"computed (lazy) median {ref['rapf_3m_waypoint_evals_median']:.0f}"
             )
         print(line)
     if args.json:
