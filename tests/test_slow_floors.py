@@ -1,0 +1,51 @@
+"""Larger regression floors (marked slow: `python -m pytest -m slow`, a few minutes).
+
+Seeds 2_100_000+ are disjoint from the tuning seeds (1_000_000+) and the evaluation seeds
+of the README's tables (0-499). Floors are the figures measured when they were set, minus a
+small margin, so that a regression fails the test but a harmless change of one map does not.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lunar_nav_env  # noqa: F401
+from agents.planner_policy import PlannerPolicy
+from lunar_nav_env.rover import ROVER_RADIUS_M
+from lunar_nav_env.terrain import make_field
+from planners import PlanningProblem, make_planner
+from tests.test_planner_policy import run_episode
+
+SEEDS = range(2_100_000, 2_100_040)
+# Measured mean RAPF length / exact optimum on these 40 maps: A 1.044, B 1.043, C 1.053
+# (40/40 successes each); in the loop with the camera, RAPF 40/40/39 and A* 40/40/40.
+MAX_OFFLINE_RATIO = {"A": 1.055, "B": 1.055, "C": 1.065}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["A", "B", "C"])
+def test_rapf_offline_success_and_length_floor(scenario):
+    rapf, exact = make_planner("rapf"), make_planner("visibility")
+    ok, ratios = 0, []
+    for seed in SEEDS:
+        f = make_field(scenario, np.random.default_rng(seed))
+        prob = PlanningProblem(
+            f.start[:2], f.goal, f.goal_radius_m, f.obstacles, ROVER_RADIUS_M, f.bounds
+        )
+        res, ref = rapf.plan(prob), exact.plan(prob)
+        if res.success:
+            ok += 1
+            ratios.append(res.length_m / ref.info["length_exact_m"])
+    assert ok >= len(SEEDS) - 1, ok
+    assert np.mean(ratios) <= MAX_OFFLINE_RATIO[scenario], np.mean(ratios)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["A", "B", "C"])
+def test_rapf_and_a_star_in_the_loop_with_camera_floor(scenario):
+    env = gym.make(f"LunarNav-{scenario}-v0", sensor="camera", slip=1.0)
+    for name in ("rapf", "a_star"):
+        wins = sum(run_episode(env, PlannerPolicy(name), seed)[0] == "reached" for seed in SEEDS)
+        assert wins >= len(SEEDS) - 2, (name, wins)
