@@ -27,23 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.problems import offline_problem
 from lunar_nav_env.rover import ROVER_RADIUS_M
 from lunar_nav_env.terrain import make_field
-from planners import PLANNERS, PlanningProblem, make_planner
+from planners import PLANNERS, make_planner
 from planners.geometry import path_is_clear
 
 DEFAULT_PLANNERS = ("apf", "rvf", "crbapf_star", "rapf", "a_star")
-
-
-def problem_for(field) -> PlanningProblem:
-    return PlanningProblem(
-        start=field.start[:2],
-        goal=field.goal,
-        goal_radius=field.goal_radius_m,
-        obstacles=field.obstacles,
-        rover_radius=ROVER_RADIUS_M,
-        bounds=field.bounds,
-    )
 
 
 def waypoint_evals(planner, field, distance_m: float = 3.0) -> tuple[int, int] | None:
@@ -58,9 +48,7 @@ def waypoint_evals(planner, field, distance_m: float = 3.0) -> tuple[int, int] |
     gx, gy = field.goal
     d = math.hypot(gx - sx, gy - sy)
     wx, wy = sx + distance_m * (gx - sx) / d, sy + distance_m * (gy - sy) / d
-    res = planner.plan(
-        PlanningProblem((sx, sy), (wx, wy), 0.1, field.obstacles, ROVER_RADIUS_M, field.bounds)
-    )
+    res = planner.plan(offline_problem(field, goal=(wx, wy), goal_radius_m=0.1))
     if not res.success:
         return None
     return res.n_potential_evals, int(res.info.get("n_potential_evals_algorithm1", 0))
@@ -89,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         opt_times, wp_evals = [], []
         for i in range(args.maps):
             field = make_field(scenario, np.random.default_rng(args.first_seed + i))
-            prob = problem_for(field)
+            prob = offline_problem(field)
             ref = exact.plan(prob)
             opt_times.append(ref.elapsed_s)
             opt_len = ref.info.get("length_exact_m", ref.length_m) if ref.success else math.nan

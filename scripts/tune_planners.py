@@ -41,6 +41,7 @@ import time
 
 import numpy as np
 
+from agents.problems import offline_problem
 from lunar_nav_env.terrain import make_field
 from planners.a_star import AStar
 from planners.base import PlanningProblem
@@ -108,19 +109,7 @@ SPACES = {
 
 def load_problems(scenario: str, seeds: range) -> list[PlanningProblem]:
     """Planning problems (all obstacles known) for the given scenario and seeds."""
-    problems = []
-    for seed in seeds:
-        f = make_field(scenario, np.random.default_rng(seed))
-        problems.append(
-            PlanningProblem(
-                start=f.start[:2],
-                goal=f.goal,
-                goal_radius=f.goal_radius_m,
-                obstacles=f.obstacles,
-                bounds=f.bounds,
-            )
-        )
-    return problems
+    return [offline_problem(make_field(scenario, np.random.default_rng(s))) for s in seeds]
 
 
 def reference_lengths(problems: list[PlanningProblem]) -> tuple[list[float], str]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from agents.problems import offline_problem
+from lunar_nav_env.terrain import make_field
 from planners.apf import APF, ObstacleGrid, segment_is_clear
 from planners.base import PlanningProblem
 from planners.geometry import ends_in_goal, path_is_clear, path_is_clear_chunked, path_length
@@ -28,15 +30,8 @@ def _ring_of_rocks(
 
 
 def _field_problem(scenario: str, seed: int) -> PlanningProblem:
-    terrain = pytest.importorskip("lunar_nav_env.terrain")
-    f = terrain.make_field(scenario, np.random.default_rng(seed))
-    return PlanningProblem(
-        start=f.start[:2],
-        goal=f.goal,
-        goal_radius=f.goal_radius_m,
-        obstacles=f.obstacles,
-        rover_radius=ROVER_R,
-        bounds=f.bounds,
+    return offline_problem(
+        make_field(scenario, np.random.default_rng(seed)), rover_radius_m=ROVER_R
     )
 
 

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from agents.problems import offline_problem
 from planners.base import PlanningProblem
 from planners.crbapf_star import CRBAPFStar
 from planners.geometry import path_is_clear
@@ -80,7 +81,7 @@ def test_success_paths_clear_on_maps(scenario):
     n_ok = 0
     for seed in range(2_000_000, 2_000_010):
         f = terrain.make_field(scenario, np.random.default_rng(seed))
-        prob = PlanningProblem(f.start[:2], f.goal, f.goal_radius_m, f.obstacles, bounds=f.bounds)
+        prob = offline_problem(f)
         r = planner.plan(prob)
         if r.success:
             n_ok += 1

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from agents.problems import offline_problem
 from planners.base import PlanningProblem
 from planners.geometry import path_is_clear, path_is_clear_chunked
 from planners.potentials import gaussian_total
@@ -129,7 +130,7 @@ def test_regression_floor(scenario):
     n_ok = 0
     for seed in REGRESSION_SEEDS:
         f = terrain.make_field(scenario, np.random.default_rng(seed))
-        prob = PlanningProblem(f.start[:2], f.goal, f.goal_radius_m, f.obstacles, bounds=f.bounds)
+        prob = offline_problem(f)
         r = planner.plan(prob)
         if r.success:
             n_ok += 1

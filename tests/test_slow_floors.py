@@ -13,9 +13,9 @@ import pytest
 
 import lunar_nav_env  # noqa: F401
 from agents.planner_policy import PlannerPolicy
-from lunar_nav_env.rover import ROVER_RADIUS_M
+from agents.problems import offline_problem
 from lunar_nav_env.terrain import make_field
-from planners import PlanningProblem, make_planner
+from planners import make_planner
 from tests.test_planner_policy import run_episode
 
 SEEDS = range(2_100_000, 2_100_040)
@@ -31,9 +31,7 @@ def test_rapf_offline_success_and_length_floor(scenario):
     ok, ratios = 0, []
     for seed in SEEDS:
         f = make_field(scenario, np.random.default_rng(seed))
-        prob = PlanningProblem(
-            f.start[:2], f.goal, f.goal_radius_m, f.obstacles, ROVER_RADIUS_M, f.bounds
-        )
+        prob = offline_problem(f)
         res, ref = rapf.plan(prob), exact.plan(prob)
         if res.success:
             ok += 1
