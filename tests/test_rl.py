@@ -240,12 +240,14 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     env = dict(os.environ, SDL_VIDEODRIVER="dummy")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     deadline = time.monotonic() + 300
-    while not list((out / "checkpoints").glob("rl_model_*_steps.zip")):
+    clock_file = out / "wall_time_s.txt"
+    while not (list((out / "checkpoints").glob("rl_model_*_steps.zip")) and clock_file.exists()):
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.2)
     time.sleep(0.5)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    wall_before_kill = float(clock_file.read_text())
     assert not (out / "model.zip").exists()
     i = cmd.index("40960")
     res = run([*cmd[:i], "4096", *cmd[i + 1 :]])  # other settings: refused
@@ -255,6 +257,18 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     assert "resuming" in res.stdout
     card = json.loads((out / "model.json").read_text())
     assert card["timesteps"] == 40960
+    assert card["wall_time_s"] > wall_before_kill > 0  # the killed segment's time is kept
+
+
+def test_the_wall_clock_carries_its_total_across_processes(tmp_path):
+    from agents.rl.cards import WallClock
+
+    first = WallClock(tmp_path, fallback_s=5.0)  # no file yet: starts at the fallback
+    assert 5.0 <= first.total < 6.0
+    written = first.tick()
+    assert float((tmp_path / "wall_time_s.txt").read_text()) == pytest.approx(written, abs=0.1)
+    second = WallClock(tmp_path, fallback_s=100.0)  # the file wins over the fallback
+    assert second.before == pytest.approx(written, abs=0.1) and second.total >= second.before
 
 
 @pytest.mark.integration

@@ -14,6 +14,7 @@ import json
 import shlex
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -60,3 +61,27 @@ def write_card(path: Path, card: dict[str, Any]) -> Path:
 
 def read_card(path: Path) -> dict[str, Any]:
     return json.loads(Path(path).with_suffix(".json").read_text())
+
+
+class WallClock:
+    """Wall time spent on a run folder, kept in ``wall_time_s.txt`` across kills.
+
+    The total read at construction (0 for a new run) plus the time since; `tick` writes it,
+    so a killed run loses at most the time since its last tick, and the card of a resumed
+    run counts every segment, the work redone after a kill included (the time it cost).
+    """
+
+    def __init__(self, out: Path, fallback_s: float = 0.0) -> None:
+        # fallback_s: the total of a run folder made before this file was kept.
+        self.path = Path(out) / "wall_time_s.txt"
+        self.before = float(self.path.read_text()) if self.path.exists() else fallback_s
+        self.t0 = time.perf_counter()
+
+    @property
+    def total(self) -> float:
+        return self.before + time.perf_counter() - self.t0
+
+    def tick(self) -> float:
+        total = self.total
+        self.path.write_text(f"{total:.1f}\n")
+        return total

@@ -262,7 +262,7 @@ def train_bc_dagger(
     state_path = out / "rounds" / "state.json"
     state = json.loads(state_path.read_text()) if state_path.exists() else {"done": -1}
     steps_total = int(state.get("steps", 0))
-    wall = float(state.get("wall_time_s", 0.0))
+    clock = cards.WallClock(out, fallback_s=float(state.get("wall_time_s", 0.0)))
     for k in range(state["done"] + 1):  # resume: read back finished rounds
         with np.load(out / "rounds" / f"round_{k}.npz") as d:
             xs.append(d["x"])
@@ -300,6 +300,7 @@ def train_bc_dagger(
                 steps_total += n
                 reached += ok
                 episodes += 1
+                clock.tick()
         xs.append(np.concatenate(rx))
         ys.append(np.concatenate(ry))
         loss = _fit(model, np.concatenate(xs), np.concatenate(ys), settings, seed + k)
@@ -311,7 +312,6 @@ def train_bc_dagger(
             "spl": float(np.mean([r["spl"] for r in results])),
             "mean_reward": float(np.mean([r["mean_reward"] for r in results])),
         }
-        wall += time.perf_counter() - t0
         np.savez_compressed(out / "rounds" / f"round_{k}.npz", x=xs[-1], y=ys[-1])
         model.save(str(out / "checkpoints" / f"round_{k}.zip"))
         append_curve(out / "curve.csv", row)
@@ -322,7 +322,7 @@ def train_bc_dagger(
         state = {
             "done": k,
             "steps": steps_total,
-            "wall_time_s": wall,
+            "wall_time_s": clock.tick(),
             "last": {**row, "per_config": per_config, "loss": loss},
         }
         state_path.write_text(json.dumps(state, indent=1))
@@ -351,7 +351,7 @@ def train_bc_dagger(
             "seed": seed,
             "seed_ranges": cards.seed_ranges(),
             "timesteps": steps_total,
-            "wall_time_s": round(wall, 1),
+            "wall_time_s": round(clock.tick(), 1),
             "commit": cards.git_commit(),
             "command": command,
             "settings": asdict(settings),

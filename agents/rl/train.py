@@ -10,6 +10,8 @@ One run is one folder (``--out``):
 * ``curve.csv``, ``evaluations.npz``, ``best_model.zip``: the validation curve (success
   rate and SPL on validation maps, `agents.rl.validation`) from SB3's ``EvalCallback``.
 * ``tb/``: TensorBoard logs when tensorboard is installed.
+* ``wall_time_s.txt``: the wall time spent so far, written after every rollout and kept
+  across kills (`agents.rl.cards.WallClock`); the card's ``wall_time_s`` is its total.
 * ``model.zip`` and its card ``model.json`` (`agents.rl.cards`) at the end.
 
 Training maps come from `agents.rl.seeds.TRAIN`, validation maps from ``VALIDATION``.
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from pathlib import Path
 from typing import Any
 
@@ -149,6 +150,7 @@ def train(
         "command": command,
     }
     prepare_run(out, config)
+    clock = cards.WallClock(out)  # a kill loses at most the time since its last rollout
     torch.set_num_threads(1)
     cls = algo_class(algo)
     venv = make_train_env(env_id, obs, n_envs, seed, env_kwargs, also=also)
@@ -200,10 +202,9 @@ def train(
                 save_replay_buffer=algo == "sac",
             ),
             make_validation_callback(eval_env, optima, out, max(eval_freq // n_envs, 1)),
+            make_wall_clock_callback(clock),
         ]
     )
-    t0 = time.perf_counter()
-    wall_before = _wall_so_far(out)
     if total > done:
         model.learn(
             total_timesteps=total - done,
@@ -212,8 +213,6 @@ def train(
             progress_bar=progress_bar,
             tb_log_name=algo,
         )
-    wall = wall_before + time.perf_counter() - t0
-    (out / "wall_time_s.txt").write_text(f"{wall:.1f}\n")
     model_path = out / "model.zip"
     model.save(str(model_path))
     curve = read_curve(out / "curve.csv")
@@ -237,7 +236,7 @@ def train(
             "seed": seed,
             "seed_ranges": cards.seed_ranges(),
             "timesteps": int(model.num_timesteps),
-            "wall_time_s": round(wall, 1),
+            "wall_time_s": round(clock.tick(), 1),
             "commit": cards.git_commit(),
             "command": command,
             "hyperparams": config["hyperparams"],
@@ -250,9 +249,22 @@ def train(
     return model_path
 
 
-def _wall_so_far(out: Path) -> float:
-    p = out / "wall_time_s.txt"
-    return float(p.read_text()) if p.exists() else 0.0
+def make_wall_clock_callback(clock: cards.WallClock) -> Any:
+    """An SB3 callback that writes the run's wall time after every rollout.
+
+    (Made in a function, like `agents.rl.validation.make_validation_callback`: SB3 is
+    imported only when training, so that the CLI answers without torch.)
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _WallClock(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            clock.tick()
+
+    return _WallClock()
 
 
 def _encoder_kwargs(env: Any) -> dict[str, Any]:
