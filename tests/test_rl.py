@@ -247,7 +247,8 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     time.sleep(0.5)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    wall_before_kill = float(clock_file.read_text())
+    assert float(clock_file.read_text()) > 0  # written during training, before the kill
+    clock_file.write_text("10000.0\n")  # a sentinel: the resumed run must add to it
     assert not (out / "model.zip").exists()
     i = cmd.index("40960")
     res = run([*cmd[:i], "4096", *cmd[i + 1 :]])  # other settings: refused
@@ -257,7 +258,7 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     assert "resuming" in res.stdout
     card = json.loads((out / "model.json").read_text())
     assert card["timesteps"] == 40960
-    assert card["wall_time_s"] > wall_before_kill > 0  # the killed segment's time is kept
+    assert card["wall_time_s"] > 10000.0  # the time before the kill is kept, not restarted
 
 
 def test_the_wall_clock_carries_its_total_across_processes(tmp_path):
