@@ -20,7 +20,15 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from agents.tuning.ablation import ABLATION_PLANNERS, VARIANTS, AblationStore, run, table, tasks
+from agents.tuning.ablation import (
+    ABLATION_PLANNERS,
+    TUNING_VARIANTS,
+    VARIANTS,
+    AblationStore,
+    run,
+    table,
+    tasks,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,9 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.first_seed < 500:
         ap.error("--first-seed must leave the benchmark's evaluation seeds 0-499 alone")
     variants = args.variants.split(",")
-    unknown = sorted(set(variants) - set(VARIANTS))
+    unknown = sorted(set(variants) - set(VARIANTS) - set(TUNING_VARIANTS))
     if unknown:
-        ap.error(f"unknown variant(s) {unknown}; choose from {list(VARIANTS)}")
+        ap.error(f"unknown variant(s) {unknown}; choose from {[*VARIANTS, *TUNING_VARIANTS]}")
     planners, scenarios = args.planners.split(","), args.scenarios.split(",")
     seeds = range(args.first_seed, args.first_seed + args.maps)
     t0 = time.perf_counter()

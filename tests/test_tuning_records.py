@@ -100,3 +100,33 @@ def test_a_killed_study_resumes_and_reuses_its_episodes(tmp_path):
     states = [t.state.name for t in study.get_trials(deepcopy=False)]
     assert states.count("COMPLETE") == 2 and states.count("FAIL") == 1
     assert store.conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0] == n_before
+
+
+def test_the_shipped_camera_size_margin_is_the_sweeps_choice():
+    """docs/tuning/size-margin-table.md: the shipped `P_SIZE` is the candidate with the
+    highest mean camera reachability among those without a collision with a detected
+    obstacle (the rule in `agents.policies.margins`)."""
+    import re
+
+    from agents.policies.margins import P_SIZE
+    from agents.policies.planner_policy import AdapterParams
+
+    text = (RECORDS / "size-margin-table.md").read_text()
+    reach: dict[float, list[float]] = {}
+    detected: dict[float, int] = {}
+    for line in text.splitlines():
+        m = re.match(
+            r"\| camera size margin at p = ([0-9.e-]+) \(z = [0-9.]+\) \| \w+ \|(.*)", line
+        )
+        if not m:
+            continue
+        p, cells = float(m.group(1)), [c.strip() for c in m.group(2).split("|")]
+        for r_cell, coll in ((cells[0], cells[2]), (cells[3], cells[5])):
+            reach.setdefault(p, []).append(float(r_cell.split()[0]))
+            n = re.match(r"(\d+)(?: \((\d+) u\.\))?", coll)
+            detected[p] = detected.get(p, 0) + int(n.group(1)) - int(n.group(2) or 0)
+    assert len(reach) >= 4 and all(len(v) == 10 for v in reach.values())  # 5 planners x A, C
+    safe = [p for p in reach if detected[p] == 0]
+    best = max(safe, key=lambda p: sum(reach[p]))
+    assert P_SIZE == best == AdapterParams().size_p
+    assert any(detected[p] > 0 for p in reach if p > best)  # the next candidate up is unsafe

@@ -78,7 +78,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.policies.margins import Margins
+from agents.policies.margins import P_SIZE, Margins
 from agents.policies.safety import SafetyLayer, SeenMap
 from lunar_nav_env.config import LunarNavConfig
 from lunar_nav_env.memory import ObstacleMemory
@@ -129,7 +129,7 @@ class AdapterParams(Params):
             ``"fixed"`` (the old 0.05 m + 10 % of the radius for every sensor, retried at half;
             replaces the slip margin too) or ``"none"``.
         size_p: exceedance probability of the size margin per obstacle and direction
-            (`agents.policies.margins`).
+            (`agents.policies.margins.P_SIZE`, 0.16: chosen on tuning seeds there).
         slip_margin: add the slip margin derived from the slip model.
         safety_layer: run every command through the safety layer.
         max_blocked_steps: consecutive steps stopped by the safety layer before giving up.
@@ -150,7 +150,7 @@ class AdapterParams(Params):
     merge_radius_m: float = param(0.10, nonnegative=True)
     goal_inset_frac: float = param(0.30, nonnegative=True, high=0.9)
     size_margin: str = param("sensor", choices=SIZE_MARGIN_RULES)
-    size_p: float = param(1e-3, positive=True, high=0.5)
+    size_p: float = param(P_SIZE, positive=True, high=0.5)
     slip_margin: bool = param(True, choices=(True, False))
     safety_layer: bool = param(True, choices=(True, False))
     max_blocked_steps: int = param(40, integer=True, low=1)

@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -94,6 +95,24 @@ VARIANTS: dict[str, Variant] = {
     )
 }
 
+#: Not switched-off choices but the candidates of one choice: the camera size margin's
+#: exceedance probability ``size_p`` (`agents.policies.margins`), swept on tuning seeds by
+#: ``scripts/ablation.py --sensor camera --variants size_p_...`` (docs/tuning/size-margin.md).
+#: They are not part of the default ablation run.
+TUNING_VARIANTS: dict[str, Variant] = {
+    f"size_p_{p:g}": Variant(
+        f"size_p_{p:g}",
+        f"camera size margin at p = {p:g} (z = {NormalDist().inv_cdf(1 - p):.2f})",
+        adapter={"size_p": p},
+    )
+    for p in (1e-3, 0.01, 0.05, 0.16, 0.31)
+}
+
+
+def variant(name: str) -> Variant:
+    """The variant called `name` (`VARIANTS` or `TUNING_VARIANTS`)."""
+    return VARIANTS[name] if name in VARIANTS else TUNING_VARIANTS[name]
+
 
 class AblationStore:
     """The ablation's episodes in SQLite, one row per (variant, planner, scenario, seed)."""
@@ -159,19 +178,19 @@ def tasks(
     out = [("offline", p, sc, s) for p in planners for sc in scenarios for s in seeds]
     for v in variants:
         for p in planners:
-            if VARIANTS[v].applies_to(p):
+            if variant(v).applies_to(p):
                 out += [(v, p, sc, s) for sc in scenarios for s in seeds]
     return out
 
 
 def run_task(task: tuple[str, str, str, int], sensor: str) -> tuple[dict, float]:
     """Run one ablation task; returns (outcome dict, CPU seconds of the task)."""
-    variant, planner, scenario, seed = task
+    name, planner, scenario, seed = task
     t0 = time.process_time()
-    if variant == "offline":
+    if name == "offline":
         out = offline_outcome(planner, scenario, seed)
     else:
-        v = VARIANTS[variant]
+        v = variant(name)
         o: LoopOutcome = loop_episode(
             scenario, seed, planner, v.planner.get(planner), v.adapter, sensor=sensor
         )
@@ -210,19 +229,22 @@ def run(
 
 
 def table(store: AblationStore, sensor: str = "virtual") -> str:
-    """Markdown: reachability [%] and mean walked length [m] per variant, planner, scenario."""
+    """Markdown: reachability [%], mean walked length [m] and collisions per variant,
+    planner, scenario (``"2 (1 u.)"``: 2 collisions, 1 of them with an obstacle never
+    detected before the contact)."""
     data: dict[tuple[str, str, str], list[dict]] = {}
-    for variant, planner, outcome, _ in store.rows(sensor):
-        data.setdefault((variant, planner, outcome["scenario"]), []).append(outcome)
+    for name, planner, outcome, _ in store.rows(sensor):
+        data.setdefault((name, planner, outcome["scenario"]), []).append(outcome)
     scenarios = sorted({k[2] for k in data})
     planners = [p for p in ABLATION_PLANNERS if any(k[1] == p for k in data)]
-    variants = ["offline"] + [v for v in VARIANTS if any(k[0] == v for k in data)]
+    known = [*VARIANTS, *TUNING_VARIANTS]
+    variants = ["offline"] + [v for v in known if any(k[0] == v for k in data)]
     head = "| variant | planner | " + " | ".join(
         f"R [%] {sc} | L [m] {sc} | coll. {sc}" for sc in scenarios
     )
     lines = [head + " |", "|" + "---|" * (2 + 3 * len(scenarios))]
     for v in variants:
-        label = "offline (every obstacle known)" if v == "offline" else VARIANTS[v].label
+        label = "offline (every obstacle known)" if v == "offline" else variant(v).label
         for p in planners:
             cells = []
             for sc in scenarios:
@@ -232,11 +254,12 @@ def table(store: AblationStore, sensor: str = "virtual") -> str:
                     continue
                 ok = [e for e in eps if e["success"]]
                 n_coll = sum(e.get("reason") in ("collision", "crater") for e in eps)
+                n_undet = sum(bool(e.get("undetected_contact")) for e in eps)
                 length = np.mean([e["path_length_m"] for e in ok]) if ok else float("nan")
                 cells += [
                     f"{100 * len(ok) / len(eps):.1f} (n={len(eps)})",
                     f"{length:.2f}",
-                    "" if v == "offline" else str(n_coll),
+                    "" if v == "offline" else f"{n_coll}" + (f" ({n_undet} u.)" if n_undet else ""),
                 ]
             if any(cells):
                 lines.append(f"| {label} | {p} | " + " | ".join(cells) + " |")
