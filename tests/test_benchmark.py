@@ -313,14 +313,17 @@ def test_ctrl_c_with_two_jobs_is_one_clean_line(tmp_path):
     for i, (group, delay_s) in enumerate([(False, 0.0), (False, 0.4), (True, 0.0), (True, 0.4)]):
         out = tmp_path / f"run{i}"
         cmd = [sys.executable, "-m", "agents.cli", "benchmark", "--scenarios", "A",
-               "--policies", POLICIES, "--maps", "30", "--out", str(out), "--jobs", "2",
+               "--policies", POLICIES, "--maps", "300", "--out", str(out), "--jobs", "2",
                "--no-plots"]  # fmt: skip
+        # 300 maps: far more than the run makes before the signal (on loaded cores a 30-map
+        # run once finished before its first episode was seen in the store).
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
         deadline = time.monotonic() + 60
         while n_episodes(out) < 1 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)
         time.sleep(delay_s)
+        assert proc.poll() is None, "the run ended before it was interrupted"
         (os.killpg if group else os.kill)(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         lines = [ln for ln in err.splitlines() if ln.strip() and "task" not in ln]  # no bar
