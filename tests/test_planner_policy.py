@@ -236,3 +236,37 @@ def test_sb3_evaluate_policy_on_a_vec_env_matches_our_evaluation():
         ours = [bench_episode("A", name, seed + i, EpisodeSettings()).success for i in range(2)]
         assert sorted(reached) == sorted(ours), (name, reached, ours)
     assert ours == [True, True] and sorted(reached) == [True, True]
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.05, 0.15, 0.199])
+def test_a_remembered_centre_inside_the_rover_disc_is_moved_out_not_a_dead_end(offset_m):
+    # A noisy sighting (range, bearing and localisation error together) can put a rock's
+    # remembered centre inside the rover's own disc, which a cut-back of the radius alone
+    # cannot clear: every planner then saw its start in collision and the run ended
+    # `no_path` (the field study's Path 2, camera, repetition 7).
+    from agents.policies.planner_policy import CUT_GAP_M
+    from lunar_nav_env.rover import ROVER_RADIUS_M
+    from planners.geometry import path_is_clear
+
+    env = LunarNavEnv(slip=0.0, sensor="virtual")
+    obs, _ = env.reset(seed=2_000_000, options={"obstacles": [], "start": (10.0, 10.0, 0.0)})
+    policy = PlannerPolicy.for_env(env, "rapf")
+    policy.predict(obs, None, True)
+    ep = policy.episode(0)
+    bearing = 0.7
+    cx, cy = 10.0 + offset_m * np.cos(bearing), 10.0 + offset_m * np.sin(bearing)
+    ep.memory.discs = np.array([[cx, cy, 0.07], [12.0, 12.0, 0.3]])
+    ep.memory.counts = np.ones(2)
+    ep.cache.clear()
+    grown = policy._planning_obstacles(ep, 10.0, 10.0, "full")
+    assert path_is_clear(np.array([[10.0, 10.0]]), grown, ROVER_RADIUS_M)
+    # The bad sighting is kept, as a point just outside the rover's disc on its bearing
+    # (straight ahead when the centre is the rover's own), and the far rock is untouched.
+    bx, by, br = grown[0]
+    assert br == pytest.approx(CUT_GAP_M)
+    assert np.hypot(bx - 10.0, by - 10.0) == pytest.approx(ROVER_RADIUS_M + 3 * CUT_GAP_M)
+    expected = bearing if offset_m > 0 else 0.0
+    assert np.arctan2(by - 10.0, bx - 10.0) == pytest.approx(expected)
+    np.testing.assert_allclose(grown[1], [12.0, 12.0, 0.3])  # virtual, no slip: no margin
+    result = policy._plan_once(ep, 10.0, 10.0, "full")
+    assert result.status == "reached", result.reason

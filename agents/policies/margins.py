@@ -70,7 +70,7 @@ is walked for ``D`` metres (``N = D / L`` steps); the margin that the tracking e
 with probability at most ``p_slip`` on any of those steps is, by the union bound,
 ``z(p_slip / N) * sigma_e``. ``D`` = the detection range plus 1.2 m (the stretch from
 first seeing an obstacle to being past it, for the largest rocks; 2.0 m for the 0.8 m
-camera); ``p_slip`` = 1e-3, so ``z`` = 3.9 and the slip margin is 27 mm at slip 1. The
+camera); ``p_slip`` = 1e-3, so ``z`` = 3.8 and the slip margin is 26 mm at slip 1 (26.2 mm). The
 bound depends on ``D`` only through a logarithm: 40 m (a whole traverse) would give 32 mm.
 
 Safety threshold (the executor)

@@ -101,6 +101,10 @@ REMEASURE_RADIUS_M = 1.5
 #: A remembered obstacle near the rover whose planning inflation shrank by more than this
 #: since the plan (more sightings) triggers a replan (m).
 SHRINK_REPLAN_M = 0.03
+#: Gap (m) between the rover's disc and a remembered disc cut back to clear the rover's
+#: position before planning (`PlannerPolicy._planning_obstacles`), and the radius of the
+#: smallest disc a cut leaves.
+CUT_GAP_M = 1e-3
 #: The safety layer's responses (see the module docstring), counted per episode.
 INTERVENTIONS = ("look", "ease", "slow", "skirt", "turn", "back", "stop")
 #: A skirt turns the rover until the obstacle it closes on lies this far off its heading.
@@ -507,8 +511,24 @@ class PlannerPolicy:
         if x is not None and obs.shape[0]:
             # The rover stands here without touching anything, so no obstacle can reach its
             # disc: a remembered disc that does is a measurement error and is cut back.
-            room = np.hypot(obs[:, 0] - x, obs[:, 1] - y) - ROVER_RADIUS_M - 1e-3
-            obs[:, 2] = np.where(room < obs[:, 2], np.maximum(room, 1e-3), obs[:, 2])
+            dx, dy = obs[:, 0] - x, obs[:, 1] - y
+            dist = np.hypot(dx, dy)
+            room = dist - ROVER_RADIUS_M - CUT_GAP_M
+            obs[:, 2] = np.where(room < obs[:, 2], np.maximum(room, CUT_GAP_M), obs[:, 2])
+            # A sighting whose centre fell inside the rover's own disc (a noisy range and
+            # bearing plus a localisation error: the field study's Path 2, camera,
+            # repetition 7) cannot be cut back to a positive radius around that centre.
+            # It becomes the smallest disc on the same bearing just outside the rover's
+            # disc, so the planner still keeps off that side and its start is free.
+            inside = np.flatnonzero(room < 0.0)
+            if inside.size:
+                d = np.maximum(dist[inside], 1e-9)
+                ux = np.where(dist[inside] > 1e-9, dx[inside] / d, 1.0)
+                uy = np.where(dist[inside] > 1e-9, dy[inside] / d, 0.0)
+                out = ROVER_RADIUS_M + 3.0 * CUT_GAP_M
+                obs[inside, 0] = x + ux * out
+                obs[inside, 1] = y + uy * out
+                obs[inside, 2] = CUT_GAP_M
         ep.cache[key] = obs
         return obs
 
