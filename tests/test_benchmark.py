@@ -306,6 +306,10 @@ def test_progress_bar_counts_stored_tasks(tmp_path):
 # --------------------------------------------------------------------------- Ctrl-C
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.integration
 def test_ctrl_c_with_two_jobs_is_one_clean_line(tmp_path):
     """SIGINT to the CLI (alone, and to its whole process group as a terminal's Ctrl-C does)."""
@@ -317,8 +321,13 @@ def test_ctrl_c_with_two_jobs_is_one_clean_line(tmp_path):
                "--no-plots"]  # fmt: skip
         # 300 maps: far more than the run makes before the signal (on loaded cores a 30-map
         # run once finished before its first episode was seen in the store).
+        # The run gets SIGINT's default disposition, as a command typed at a terminal does:
+        # a test session started in the background by a non-interactive shell (`cmd &`)
+        # ignores SIGINT, its children inherit that through exec, and a Python started with
+        # SIGINT ignored never raises KeyboardInterrupt (the CLI rightly keeps it ignored).
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=_default_sigint)  # fmt: skip
         deadline = time.monotonic() + 60
         while n_episodes(out) < 1 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)
