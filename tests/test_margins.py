@@ -122,3 +122,33 @@ def test_step_sigma_matches_the_env_slip():
         lateral.append(env.unwrapped.pose[1] - 10.0)
     predicted = step_sigma_m(SlipModel(1.0), 0.1, 0.0)
     assert float(np.std(lateral)) == pytest.approx(predicted, rel=0.15)
+
+
+@pytest.mark.integration
+def test_remembered_camera_radii_are_unbiased_with_the_size_models_spread():
+    """The size model's premise in the loop: the memory's mean radius of n noisy sightings
+    is unbiased with std 0.10 r / sqrt(n) (`scripts/margin_errors.py --calibrate` makes the
+    same check on tuning seeds, docs/tuning/size-margin.md)."""
+    from agents.bench.evaluation import EpisodeSettings
+    from agents.rollout import rollout
+
+    settings = EpisodeSettings.build(sensor="camera", slip=1.0)
+    rows = []
+    for seed in range(2_000_000, 2_000_003):
+        for scenario in "AC":
+            env = settings.make_env(scenario)
+            env.reset(seed=seed)
+            policy = settings.make_policy("rapf", env)
+            rollout(env, policy, seed=seed)
+            fld, mem = env.unwrapped.field, policy.episode(0).memory
+            frac = env.unwrapped.config.camera_radius_sigma_frac
+            env.close()
+            for (x, y, r), n in zip(mem.discs, mem.counts, strict=True):
+                i = int(np.argmin(np.hypot(fld.obstacles[:, 0] - x, fld.obstacles[:, 1] - y)))
+                true_r = fld.obstacles[i, 2]
+                rows.append((r - true_r) / (frac * true_r / math.sqrt(n)))
+    z = np.array(rows)
+    assert z.size >= 60
+    # Measured 83 obstacles, mean +0.11, std 0.92 (the standard error of the mean is ~0.1).
+    assert abs(z.mean()) < 0.35
+    assert 0.75 < z.std() < 1.35
