@@ -4,6 +4,12 @@ scenario its reachability, SPL, walked length over the optimum and time per step
 Reads benchmark stores (`agents.bench.load`; each store one field: ``paper`` or ``full``
 from its ``obstacle_region``) and prints markdown. Time per step is T_c / steps: the
 planning time of a planner, the decision time (encoding + forward pass) of an agent.
+Several stores may hold the same field (say the shielded agents, run later): their rows
+are joined on (field, scenario, seed).
+
+A second table pairs every policy with RAPF on the same maps: the exact McNemar test
+(`agents.bench.stats.mcnemar_exact`), ``b / c, p`` with b the maps that only RAPF reached
+and c those that only the policy reached.
 
     python scripts/agents_table.py runs/final-agents-paper runs/final-agents-full
 """
@@ -32,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         frames.append(df)
     import pandas as pd
 
-    df = pd.concat(frames)
+    # A policy run in two stores of one field counts once (the first store's episodes).
+    df = pd.concat(frames).drop_duplicates(["policy", "field", "scenario", "seed"])
     df["ms_per_step"] = 1e3 * df.planning_time_s / df.steps.clip(lower=1)
     df["over_opt"] = df.path_length_m / df.optimal_length_m
     cols = [(f, s) for f in df.field.unique() for s in sorted(df.scenario.unique())]
@@ -41,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for pol in dict.fromkeys(df.policy):
-        cells = [display_name(pol) if not pol.startswith("sb3:") else f"`{pol}`"]
+        cells = [_name(pol, display_name)]
         for f, s in cols:
             g = df[(df.policy == pol) & (df.field == f) & (df.scenario == s)]
             if not len(g):
@@ -52,7 +59,39 @@ def main(argv: list[str] | None = None) -> int:
             cells.append(f"{100 * g.success.mean():.1f} / {g.spl.mean():.3f} / {ratio}")
         cells.append(f"{df[df.policy == pol].ms_per_step.median():.2f}")
         print("| " + " | ".join(cells) + " |")
+    if "rapf" in set(df.policy):
+        print()
+        print(mcnemar_table(df, cols, display_name))
     return 0
+
+
+def _name(policy: str, display_name) -> str:
+    return f"`{policy}`" if ":" in policy else display_name(policy)
+
+
+def mcnemar_table(df, cols, display_name) -> str:
+    """Markdown: each policy against RAPF on the maps both ran, per field and scenario."""
+    from agents.bench.stats import mcnemar_exact
+
+    head = ["policy vs RAPF"] + [f"{f} {s}: b / c, p" for f, s in cols]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    key = ["field", "scenario", "seed"]
+    ref = df[df.policy == "rapf"].set_index(key).success
+    for pol in dict.fromkeys(df.policy):
+        if pol == "rapf":
+            continue
+        cells = [_name(pol, display_name)]
+        mine = df[df.policy == pol].set_index(key).success
+        for f, s in cols:
+            a = ref[(ref.index.get_level_values(0) == f) & (ref.index.get_level_values(1) == s)]
+            both = a.index.intersection(mine.index)
+            if not len(both):
+                cells.append("–")
+                continue
+            r = mcnemar_exact(a.loc[both].tolist(), mine.loc[both].tolist())
+            cells.append(f"{r.only_x} / {r.only_y}, {r.p_value:.2g}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,10 @@ all build their policies with `make_policy`:
   env's goal radius, bounds and gait limits);
 * ``"reactive"``: `reactive.ReactivePolicy`, the memoryless floor of the tables;
 * ``"sb3:NAME_OR_PATH"``: a trained Stable-Baselines3 model (a shipped model's name or a
-  ``.zip`` path), loaded by `agents.policies.sb3.make_sb3_policy` (the ``rl`` extra).
+  ``.zip`` path), loaded by `agents.policies.sb3.make_sb3_policy` (the ``rl`` extra);
+* ``"safe:POLICY"``: POLICY (an ``sb3:`` name or ``"reactive"``) with the planners' own
+  executor safety layer on its actions (`agents.policies.shield.SafetyShield`); a planner
+  has it already.
 
     from agents.policies import POLICIES, make_policy
     policy = make_policy("rapf", env)   # env already reset
@@ -27,6 +30,8 @@ from planners import PLANNERS
 
 #: Prefix of trained SB3 policies: ``"sb3:NAME_OR_PATH"``.
 SB3_PREFIX = "sb3:"
+#: Prefix of shielded policies: ``"safe:POLICY"`` (`agents.policies.shield`).
+SAFE_PREFIX = "safe:"
 SB3_UNAVAILABLE = (
     "policy {name!r}: SB3 policies need a shipped model name or a .zip path (sb3:NAME_OR_PATH) and "
     "the rl extra (pip install 'lunar-nav-env[rl]'); loading SB3 models is not available "
@@ -64,13 +69,24 @@ PLANNER_POLICIES = tuple(PLANNERS)
 
 def policy_choices() -> str:
     """The accepted names, for messages and help texts."""
-    return ", ".join(POLICIES) + f", or {SB3_PREFIX}NAME_OR_PATH"
+    return ", ".join(POLICIES) + f", {SB3_PREFIX}NAME_OR_PATH, or {SAFE_PREFIX}POLICY"
 
 
 def check_policy_name(name: str) -> None:
     """Raise `ValueError` unless `name` is a registered name or an ``sb3:`` name."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"a policy name must be a non-empty string, got {name!r}")
+    if name.startswith(SAFE_PREFIX):
+        inner = name[len(SAFE_PREFIX) :]
+        if inner in PLANNER_POLICIES or inner.startswith(SAFE_PREFIX):
+            raise ValueError(
+                f"policy {name!r}: {inner!r} drives through the safety layer already; "
+                f"{SAFE_PREFIX}POLICY takes an {SB3_PREFIX} name or 'reactive'"
+            )
+        if not inner:
+            raise ValueError(f"policy {name!r} names no policy; give {SAFE_PREFIX}POLICY")
+        check_policy_name(inner)
+        return
     if name.startswith(SB3_PREFIX):
         if not name[len(SB3_PREFIX) :].strip():
             raise ValueError(
@@ -86,7 +102,7 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Any:
     """The policy called `name` for `env`.
 
     Args:
-        name: a key of `POLICIES` or ``"sb3:NAME_OR_PATH"``.
+        name: a key of `POLICIES`, ``"sb3:NAME_OR_PATH"`` or ``"safe:POLICY"``.
         env: the env it will drive; planner policies need it reset (they read its field's
             goal radius and bounds) and every scripted policy needs continuous actions.
         **kwargs: passed to the policy's constructor (e.g. ``replan="blocked"`` for a
@@ -101,6 +117,11 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Any:
             loaded.
     """
     check_policy_name(name)
+    if name.startswith(SAFE_PREFIX):
+        from agents.policies.shield import SafetyShield
+
+        inner = name[len(SAFE_PREFIX) :]
+        return SafetyShield(make_policy(inner, env, **kwargs), env, inner)
     if name.startswith(SB3_PREFIX):
         return _load_sb3(name, env, **kwargs)
     space = env.action_space
@@ -165,6 +186,7 @@ def jsonable(value: Any) -> Any:
 __all__ = [
     "PLANNER_POLICIES",
     "POLICIES",
+    "SAFE_PREFIX",
     "SB3_PREFIX",
     "check_policy_name",
     "jsonable",

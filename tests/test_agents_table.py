@@ -1,0 +1,46 @@
+"""`scripts/agents_table.py`: the README's planners-and-agents table from benchmark stores."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from agents.bench.config import make_config
+from agents.bench.runner import run_benchmark
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "agents_table.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("agents_table", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.integration
+def test_rows_per_policy_and_a_paired_mcnemar_against_rapf(tmp_path, capsys):
+    first, second = tmp_path / "first", tmp_path / "second"
+    run_benchmark(make_config(scenarios=["A"], policies=["rapf"], maps=3, first_seed=2_000_400),
+                  first, jobs=1, progress=False)  # fmt: skip
+    # The same field in a second store (the shielded agents were run that way), with RAPF
+    # again: its episodes count once.
+    run_benchmark(
+        make_config(scenarios=["A"], policies=["reactive", "safe:reactive", "rapf"], maps=3,
+                    first_seed=2_000_400),
+        second, jobs=1, progress=False,
+    )  # fmt: skip
+    assert _script().main([str(first), str(second)]) == 0
+    out = capsys.readouterr().out
+    table, pairs = out.split("\n\n")
+    rows = [r for r in table.splitlines() if r.startswith("| ") and "policy" not in r]
+    assert [r.split(" | ")[0] for r in rows] == ["| RAPF", "| Reactive", "| `safe:reactive`"]
+    assert rows[0].split(" | ")[1].startswith("100.0 / ")  # RAPF reaches these 3 maps
+    lines = pairs.strip().splitlines()
+    assert lines[0].startswith("| policy vs RAPF | paper A: b / c, p")
+    reactive = next(r for r in lines if r.startswith("| Reactive"))
+    b, rest = reactive.split(" | ")[1].split(" / ")
+    c, p = rest.rstrip(" |").split(", ")
+    assert int(c) == 0 and int(b) <= 3 and 0.0 < float(p) <= 1.0  # RAPF reached all 3
