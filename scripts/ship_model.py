@@ -1,7 +1,9 @@
 """Ship a trained model: copy a run's ``model.zip`` and card into ``agents/models/NAME``.
 
 The card gains ``name`` and, with ``--evaluation DIR``, the model's rows of a benchmark
-store (success rate and SPL per scenario). ``--select best`` ships ``best_model.zip``
+store (success rate and SPL per scenario; its ``safe:sb3:NAME`` rows too, under a key
+ending in ``/safe``). ``python scripts/ship_model.py agents/models NAME --evaluation DIR``
+adds evaluations to a shipped card. ``--select best`` ships ``best_model.zip``
 instead of the final model: the model of the validation with the highest mean reward
 (SB3's ``EvalCallback``, on validation maps only), noted on the card as ``selected``.
 
@@ -25,20 +27,23 @@ def evaluation_rows(store: Path, name: str) -> dict:
 
     df = agents.bench.load(store)
     cfg = ResultStore.read(store).config
-    rows = df[df.policy == f"sb3:{name}"]
     s = cfg.settings
     key = f"{s.sensor}/slip{s.slip:g}/{s.env_kwargs_dict.get('obstacle_region', 'paper')}"
-    return {
-        key: {
-            scen: {
-                "maps": int(len(g)),
-                "first_seed": int(g.seed.min()),
-                "success_rate": float(g.success.mean()),
-                "spl": float(g.spl.mean()),
+    out = {}
+    # The model as it is, and shielded (`safe:sb3:NAME`, the planners' safety layer).
+    for policy, suffix in ((f"sb3:{name}", ""), (f"safe:sb3:{name}", "/safe")):
+        rows = df[df.policy == policy]
+        if len(rows):
+            out[key + suffix] = {
+                scen: {
+                    "maps": int(len(g)),
+                    "first_seed": int(g.seed.min()),
+                    "success_rate": float(g.success.mean()),
+                    "spl": float(g.spl.mean()),
+                }
+                for scen, g in rows.groupby("scenario")
             }
-            for scen, g in rows.groupby("scenario")
-        }
-    }
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
