@@ -8,6 +8,7 @@ every recorded field but the wall-clock ones (planning times, wall time), every 
 every map's optimum.
 
     python scripts/compare_stores.py runs/benchmark runs/benchmark-new
+    python scripts/compare_stores.py runs/final-camera runs/camera-check --common
 
 Exit status 0 when they are the same, 1 otherwise (the first differences are printed).
 """
@@ -33,8 +34,12 @@ def _same(a, b) -> bool:
     return a == b
 
 
-def compare(first: Path, second: Path, limit: int = 10) -> list[str]:
-    """Differences between two stores, as lines (empty when they hold the same episodes)."""
+def compare(first: Path, second: Path, common: bool = False) -> list[str]:
+    """Differences between two stores, as lines (empty when they hold the same episodes).
+
+    With `common`, only the episodes and maps that both stores hold are compared (say a
+    10-map run against the 500-map store of the same settings).
+    """
     from agents.bench.store import ResultStore
 
     out: list[str] = []
@@ -42,7 +47,7 @@ def compare(first: Path, second: Path, limit: int = 10) -> list[str]:
     try:
         eps = [{(e.scenario, e.policy, e.seed): e for e in s.episodes()} for s in stores]
         maps = [s.maps() for s in stores]
-        for key in sorted(set(eps[0]) ^ set(eps[1])):
+        for key in [] if common else sorted(set(eps[0]) ^ set(eps[1])):
             out.append(f"episode {key} is in one store only")
         for key in sorted(set(eps[0]) & set(eps[1])):
             a, b = eps[0][key], eps[1][key]
@@ -55,7 +60,7 @@ def compare(first: Path, second: Path, limit: int = 10) -> list[str]:
             ta, tb = (s.trail(*key) for s in stores)
             if not _same(ta, tb):
                 out.append(f"episode {key}: the trails differ")
-        for key in sorted(set(maps[0]) | set(maps[1])):
+        for key in sorted(set(maps[0]) & set(maps[1]) if common else set(maps[0]) | set(maps[1])):
             a, b = maps[0].get(key), maps[1].get(key)
             if a is None or b is None:
                 out.append(f"map {key} is in one store only")
@@ -75,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("first", type=Path)
     ap.add_argument("second", type=Path)
+    ap.add_argument("--common", action="store_true",
+                    help="compare only the episodes and maps both stores hold")  # fmt: skip
     args = ap.parse_args(argv)
     from agents.bench.store import ResultStore
 
@@ -85,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         n = len(s.episode_keys())
         s.close()
         print(f"{d}: {n} episodes, code digest {digests[-1]}")
-    diffs = compare(args.first, args.second)
+    diffs = compare(args.first, args.second, common=args.common)
     for line in diffs[:20]:
         print(line)
     print(f"{len(diffs)} differences (timing fields {', '.join(TIMING_FIELDS)} not compared)")

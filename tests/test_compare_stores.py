@@ -32,3 +32,5 @@ def test_two_runs_of_one_config_are_the_same_and_other_maps_are_not(tmp_path):
     diffs = mod.compare(dirs[0], dirs[2])
     assert any("in one store only" in d for d in diffs)
     assert mod.main([str(dirs[0]), str(dirs[2])]) == 1
+    # The map both hold (seed 2 000 501) is the same in both.
+    assert mod.compare(dirs[0], dirs[2], common=True) == []
