@@ -36,3 +36,7 @@ def test_readme_python_block_runs(index, tmp_path):
         timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, f"README block {index} failed:\n{code}\n{proc.stderr}"
+    # It leaves the folder it ran in as it found it: a store it left there would be refused
+    # by the next version of the code (a store made by other code is never mixed in), and
+    # the block would fail for a reader who runs it again after an upgrade.
+    assert sorted(p.name for p in tmp_path.iterdir()) == [], f"README block {index} left files"
