@@ -75,20 +75,22 @@ def mcnemar_table(df, cols, display_name) -> str:
 
     head = ["policy vs RAPF"] + [f"{f} {s}: b / c, p" for f, s in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    key = ["field", "scenario", "seed"]
-    ref = df[df.policy == "rapf"].set_index(key).success
+
+    def successes(policy: str, f: str, s: str):
+        g = df[(df.policy == policy) & (df.field == f) & (df.scenario == s)]
+        return g.set_index("seed").success
+
     for pol in dict.fromkeys(df.policy):
         if pol == "rapf":
             continue
         cells = [_name(pol, display_name)]
-        mine = df[df.policy == pol].set_index(key).success
         for f, s in cols:
-            a = ref[(ref.index.get_level_values(0) == f) & (ref.index.get_level_values(1) == s)]
-            both = a.index.intersection(mine.index)
+            ref, mine = successes("rapf", f, s), successes(pol, f, s)
+            both = ref.index.intersection(mine.index)
             if not len(both):
                 cells.append("–")
                 continue
-            r = mcnemar_exact(a.loc[both].tolist(), mine.loc[both].tolist())
+            r = mcnemar_exact(ref.loc[both].tolist(), mine.loc[both].tolist())
             cells.append(f"{r.only_x} / {r.only_y}, {r.p_value:.2g}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -97,8 +97,12 @@ def replay(scenario: str, policy: str, seed: int, sensor: str, slip: float) -> d
     }
 
 
-def calibrate(n_maps: int, first_seed: int = 1_100_000) -> list[tuple[str, int, float, float]]:
-    """(subset, count, mean z, std z) of the remembered radii's z-scores on tuning seeds."""
+def radius_z_scores(n_maps: int, first_seed: int) -> dict[str, np.ndarray]:
+    """Every remembered obstacle of RAPF's camera episodes on `n_maps` maps of A and C.
+
+    Returns arrays ``z`` (the z-score ``(r_memory - r_true) / (f r_true / sqrt(n))``, f the
+    camera's relative radius std), ``r_true_m``, ``sightings`` and ``crater``.
+    """
     from agents.bench.evaluation import EpisodeSettings
     from agents.rollout import rollout
 
@@ -111,20 +115,27 @@ def calibrate(n_maps: int, first_seed: int = 1_100_000) -> list[tuple[str, int, 
             pol = settings.make_policy("rapf", env)
             rollout(env, pol, seed=seed)
             env.close()
+            frac = env.unwrapped.config.camera_radius_sigma_frac
             fld, mem = env.unwrapped.field, pol.episode(0).memory
             for (x, y, r), n in zip(mem.discs, mem.counts, strict=True):
                 i = int(np.argmin(np.hypot(fld.obstacles[:, 0] - x, fld.obstacles[:, 1] - y)))
-                rows.append((fld.obstacles[i, 2], r, n, bool(fld.is_crater[i])))
-    a = np.array(rows, dtype=np.float64)
-    r_true, r_mem, n, crater = a.T
-    frac = settings.make_env("A").unwrapped.config.camera_radius_sigma_frac
-    z = (r_mem - r_true) / (frac * r_true / np.sqrt(n))
+                r_true = fld.obstacles[i, 2]
+                z = (r - r_true) / (frac * r_true / np.sqrt(n))
+                rows.append((z, r_true, n, bool(fld.is_crater[i])))
+    z, r_true, n, crater = np.array(rows, dtype=np.float64).reshape(-1, 4).T
+    return {"z": z, "r_true_m": r_true, "sightings": n, "crater": crater > 0}
+
+
+def calibrate(n_maps: int, first_seed: int = 1_100_000) -> list[tuple[str, int, float, float]]:
+    """(subset, count, mean z, std z) of the remembered radii's z-scores on tuning seeds."""
+    s = radius_z_scores(n_maps, first_seed)
+    z, r_true, n, crater = s["z"], s["r_true_m"], s["sightings"], s["crater"]
     out = []
     for name, m in (
         ("every remembered obstacle", n >= 1),
         ("seen 5+ times", n >= 5),
         ("r > 0.4 m, seen 5+ times", (r_true > 0.4) & (n >= 5)),
-        ("craters seen 5+ times", (crater > 0) & (n >= 5)),
+        ("craters seen 5+ times", crater & (n >= 5)),
     ):
         out.append((name, int(m.sum()), float(z[m].mean()), float(z[m].std())))
     return out

@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from agents.bench.config import make_config
 from agents.bench.runner import run_benchmark
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "agents_table.py"
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("agents_table", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.scripts import load_script
 
 
 @pytest.mark.integration
@@ -32,7 +21,7 @@ def test_rows_per_policy_and_a_paired_mcnemar_against_rapf(tmp_path, capsys):
                     first_seed=2_000_400),
         second, jobs=1, progress=False,
     )  # fmt: skip
-    assert _script().main([str(first), str(second)]) == 0
+    assert load_script("agents_table").main([str(first), str(second)]) == 0
     out = capsys.readouterr().out
     table, pairs = out.split("\n\n")
     rows = [r for r in table.splitlines() if r.startswith("| ") and "policy" not in r]

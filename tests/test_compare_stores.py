@@ -2,27 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from agents.bench.config import make_config
 from agents.bench.runner import run_benchmark
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare_stores.py"
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("compare_stores", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.scripts import load_script
 
 
 @pytest.mark.integration
 def test_two_runs_of_one_config_are_the_same_and_other_maps_are_not(tmp_path):
-    mod = _script()
+    mod = load_script("compare_stores")
     dirs = [tmp_path / n for n in ("one", "two", "other")]
     for d, jobs, first in zip(dirs, (1, 2, 2), (2_000_500, 2_000_500, 2_000_501), strict=True):
         config = make_config(scenarios=["A"], policies=["rapf", "apf"], maps=2, first_seed=first)

@@ -129,25 +129,9 @@ def test_remembered_camera_radii_are_unbiased_with_the_size_models_spread():
     """The size model's premise in the loop: the memory's mean radius of n noisy sightings
     is unbiased with std 0.10 r / sqrt(n) (`scripts/margin_errors.py --calibrate` makes the
     same check on tuning seeds, docs/tuning/size-margin.md)."""
-    from agents.bench.evaluation import EpisodeSettings
-    from agents.rollout import rollout
+    from tests.scripts import load_script
 
-    settings = EpisodeSettings.build(sensor="camera", slip=1.0)
-    rows = []
-    for seed in range(2_000_000, 2_000_003):
-        for scenario in "AC":
-            env = settings.make_env(scenario)
-            env.reset(seed=seed)
-            policy = settings.make_policy("rapf", env)
-            rollout(env, policy, seed=seed)
-            fld, mem = env.unwrapped.field, policy.episode(0).memory
-            frac = env.unwrapped.config.camera_radius_sigma_frac
-            env.close()
-            for (x, y, r), n in zip(mem.discs, mem.counts, strict=True):
-                i = int(np.argmin(np.hypot(fld.obstacles[:, 0] - x, fld.obstacles[:, 1] - y)))
-                true_r = fld.obstacles[i, 2]
-                rows.append((r - true_r) / (frac * true_r / math.sqrt(n)))
-    z = np.array(rows)
+    z = load_script("margin_errors").radius_z_scores(3, first_seed=2_000_000)["z"]
     assert z.size >= 60
     # Measured 83 obstacles, mean +0.11, std 0.92 (the standard error of the mean is ~0.1).
     assert abs(z.mean()) < 0.35

@@ -80,7 +80,6 @@ def test_a_step_backwards_looks_at_the_ground_behind_first():
         assert clearance >= 0.20, (seed, clearance)
     # Unshielded, the same command backs straight into it.
     env.reset(seed=SEEDS[0], options=options)
-    obs, _ = env.reset(seed=SEEDS[0], options=options)
     for _ in range(60):
         obs, _, term, _, info = env.step(np.array([-1.0, 0.0], np.float32))
         if term:
