@@ -253,11 +253,13 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     i = cmd.index("40960")
     res = run([*cmd[:i], "4096", *cmd[i + 1 :]])  # other settings: refused
     assert res.returncode != 0 and "other settings" in res.stderr  # timesteps differ
+    res = run([*cmd, "--threads", "2"])  # another thread count rounds differently
+    assert res.returncode != 0 and "torch_threads" in res.stderr
     res = run(cmd)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "resuming" in res.stdout
     card = json.loads((out / "model.json").read_text())
-    assert card["timesteps"] == 40960
+    assert card["timesteps"] == 40960 and card["torch_threads"] == 1
     assert card["wall_time_s"] > 10000.0  # the time before the kill is kept, not restarted
 
 
@@ -300,6 +302,8 @@ def test_hyperparams_files_name_the_wrappers_and_parse():
         (["--algo", "ppo", "--env", "LunarNav-A-v0", "--regions", "moon"], "obstacle region"),
         (["--algo", "bc_dagger", "--env", "LunarNav-A-v0", "--obs", "flat"], "memory"),
         (["--algo", "ppo", "--env", "LunarNav-A-v0", "--timesteps", "0"], "positive"),
+        (["--algo", "ppo", "--env", "LunarNav-A-v0", "--threads", "0"], "--threads must be"),
+        (["--algo", "bc_dagger", "--env", "LunarNav-A-v0", "--threads", "2"], "--conf-file are"),
     ],
 )
 def test_train_bad_input_is_one_line(tmp_path, capsys, args, needle):

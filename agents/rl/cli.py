@@ -107,6 +107,21 @@ def add_parser(subparsers: Any, env_kwargs_parser: Any) -> argparse.ArgumentPars
         help="ppo: start from this model's policy (a bc_dagger model.zip: PPO "
         "fine-tuning); same network shape",
     )
+    p.add_argument(
+        "--conf-file",
+        default=None,
+        metavar="YAML",
+        help="ppo, sac, recurrent_ppo: hyperparameters in RL Zoo format (default "
+        "agents/hyperparams/ALGO.yml; agents/hyperparams/ppo_tuned.yml holds the Optuna "
+        "study's best)",
+    )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default 1, as the shipped models were trained; 2 is faster on "
+        "2 cores but trains other weights: the count is part of the run's settings)",
+    )
     p.add_argument("--name", default=None, help="the model's name on its card (default: DIR)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="run folder")
@@ -152,6 +167,8 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
             raise ValueError("bc_dagger's env steps follow from its rounds; drop --timesteps")
         if args.init_from is not None:
             raise ValueError("--init-from is a ppo option")
+        if args.threads != 1 or args.conf_file is not None:
+            raise ValueError("--threads and --conf-file are options of ppo, sac and recurrent_ppo")
         given = {k: getattr(args, k) for k in _dagger_defaults() if getattr(args, k) is not None}
         if args.eval_maps is not None:
             given["eval_maps"] = args.eval_maps
@@ -186,6 +203,8 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
             command=command,
             also=configs[1:],
             init_from=Path(args.init_from) if args.init_from else None,
+            threads=args.threads,
+            conf_file=Path(args.conf_file) if args.conf_file else None,
         )
     print(f"model: {path} (card {path.with_suffix('.json').name})")
     return 0

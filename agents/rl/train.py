@@ -15,7 +15,11 @@ One run is one folder (``--out``):
 * ``model.zip`` and its card ``model.json`` (`agents.rl.cards`) at the end.
 
 Training maps come from `agents.rl.seeds.TRAIN`, validation maps from ``VALIDATION``.
-``torch.set_num_threads(1)``: on 2 cores one thread per process is fastest.
+Torch threads (``threads``, ``--threads``): 1 by default, as the shipped models were
+trained. Two threads speed PPO's gradient updates on 2 cores (``scripts/
+bench_ppo_throughput.py`` measures both), but round differently: the same command with
+another thread count trains other weights, so the count is part of the run's settings
+(``config.json``, the card) and a rerun with the same count gives the same model.
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ def prepare_run(out: Path, config: dict[str, Any]) -> None:
     config = json.loads(json.dumps(jsonable(config)))  # as it reads back from the file
     if path.exists():
         old = json.loads(path.read_text())
+        old.setdefault("torch_threads", 1)  # runs made before the setting existed
         keys = [k for k in config if k != "command" and old.get(k) != config[k]]
         if keys:
             raise TrainingError(
@@ -91,6 +96,9 @@ def train(
     command: str | None = None,
     also: list[tuple[str, dict[str, Any]]] | None = None,
     init_from: Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    threads: int = 1,
+    conf_file: Path | None = None,
 ) -> Path:
     """Train (or resume) one run; returns the path of ``model.zip``.
 
@@ -123,10 +131,14 @@ def train(
         )
     check_env_id(env_id)
     obs = check_obs_mode(obs or DEFAULT_OBS[algo])
-    zoo, kwargs = hyperparams.load(algo, env_id)
+    zoo, kwargs = hyperparams.load(algo, env_id, conf_file)
+    for k, v in (overrides or {}).items():
+        (zoo if k in hyperparams.ZOO_KEYS else kwargs)[k] = v
     total = int(timesteps if timesteps is not None else zoo.get("n_timesteps", 1e6))
     if total < 1:
         raise TrainingError(f"--timesteps must be positive, got {total}")
+    if threads < 1:
+        raise TrainingError(f"--threads must be at least 1, got {threads}")
     n_envs = int(zoo.get("n_envs", 1))
     env_kwargs = dict(env_kwargs or {})
     also = [(e, dict(k)) for e, k in (also or [])]
@@ -147,11 +159,12 @@ def train(
         "also": also,
         "init_from": str(init_from) if init_from else None,
         "seed_ranges": cards.seed_ranges(),
+        "torch_threads": threads,
         "command": command,
     }
     prepare_run(out, config)
     clock = cards.WallClock(out)  # a kill loses at most the time since its last rollout
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     cls = algo_class(algo)
     venv = make_train_env(env_id, obs, n_envs, seed, env_kwargs, also=also)
     seeds = validation_seeds(eval_maps)
@@ -235,6 +248,7 @@ def train(
             "wrappers": [_wrapper_name(obs)],
             "seed": seed,
             "seed_ranges": cards.seed_ranges(),
+            "torch_threads": threads,
             "timesteps": int(model.num_timesteps),
             "wall_time_s": round(clock.tick(), 1),
             "commit": cards.git_commit(),
