@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1,
                     help="trials trained in parallel (not deterministic; use --threads 1)")  # fmt: skip
     ap.add_argument("--out", type=Path, default=Path("runs/tune-ppo"), help="study store")
-    ap.add_argument("--record", type=Path, default=Path("docs/tuning/agents-ppo.json"))
+    ap.add_argument("--record", type=Path, default=Path("docs/rl/tuning-ppo.json"))
     ap.add_argument("--yaml", type=Path, default=Path("agents/hyperparams/ppo_tuned.yml"),
                     help="ppo.yml with the best parameters (RL Zoo format)")  # fmt: skip
     ap.add_argument("--record-only", action="store_true", help="write the record, run nothing")

@@ -1,4 +1,4 @@
-"""The Optuna study of PPO (`agents.rl.tune`) and its record in docs/tuning/agents-ppo.json."""
+"""The Optuna study of PPO (`agents.rl.tune`) and its record in docs/rl/tuning-ppo.json."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from agents.rl.seeds import EVALUATION, VALIDATION
 from agents.rl.tune import PPO_SPACE, AgentBudget, default_params, overrides_of, params_key
 
-RECORD = Path(__file__).resolve().parents[1] / "docs" / "tuning" / "agents-ppo.json"
+RECORD = Path(__file__).resolve().parents[1] / "docs" / "rl" / "tuning-ppo.json"
 
 
 def _in_space(name: str, value) -> bool:

@@ -1,5 +1,5 @@
 # PPO with the best parameters of the Optuna study (scripts/tune_agents.py; record
-# docs/tuning/agents-ppo.json): trial 2, SPL 0.871 on 40 validation maps of
+# docs/rl/tuning-ppo.json): trial 2, SPL 0.871 on 40 validation maps of
 # LunarNav-A-v0 (paper field) after 200000 env steps, against 0.743 for ppo.yml.
 # Written by `python scripts/tune_agents.py --record-only`; the other keys are ppo.yml's.
 # lunar-nav train --algo ppo --conf-file agents/hyperparams/ppo_tuned.yml ...

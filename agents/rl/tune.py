@@ -20,7 +20,8 @@ deterministic (TPE is seeded, each trial's training is seeded), so a rerun gives
 trials. With ``workers > 1`` (give ``torch_threads=1``) trials run in parallel processes on
 one storage, each sampler seeded apart and TPE's ``constant_liar`` keeping them from
 drawing alike; which parameters later trials draw then depends on the order in which
-earlier ones finish, while each trial's score is still fixed by its parameters. The record (`study_record`) goes to ``docs/tuning/agents-ppo.json``.
+earlier ones finish, while each trial's score is still fixed by its parameters. The
+record (`study_record`) goes to ``docs/rl/tuning-ppo.json``.
 """
 
 from __future__ import annotations
@@ -326,7 +327,7 @@ def tuned_yaml(record: dict[str, Any]) -> str:
     b = record["budget"]
     head = (
         "# PPO with the best parameters of the Optuna study (scripts/tune_agents.py; record\n"
-        "# docs/tuning/agents-ppo.json): trial {n}, SPL {spl:.3f} on {maps} validation maps of\n"
+        "# docs/rl/tuning-ppo.json): trial {n}, SPL {spl:.3f} on {maps} validation maps of\n"
         "# {env} ({region} field) after {steps} env steps, against {dspl:.3f} for ppo.yml.\n"
         "# Written by `python scripts/tune_agents.py --record-only`; the other keys are ppo.yml's.\n"
         "# lunar-nav train --algo ppo --conf-file agents/hyperparams/ppo_tuned.yml ...\n"
