@@ -320,7 +320,10 @@ def tuned_yaml(record: dict[str, Any]) -> str:
     params = dict(best["params"])
     pk = entry["policy_kwargs"]
     log_std = float(params.pop("log_std_init"))
-    entry["policy_kwargs"] = pk.replace("log_std_init=-0.5", f"log_std_init={log_std!r}")
+    yaml_log_std = default_params(record["budget"]["env_id"])["log_std_init"]
+    entry["policy_kwargs"] = pk.replace(
+        f"log_std_init={yaml_log_std!r}", f"log_std_init={log_std!r}"
+    )
     if entry["policy_kwargs"] == pk:
         raise ValueError(f"cannot place log_std_init in policy_kwargs {pk!r}")
     entry.update(params)
