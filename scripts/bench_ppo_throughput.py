@@ -1,19 +1,26 @@
 """PPO training throughput (env steps/s) on this machine, side by side in one run.
 
-Settings compared, each on the memory observation of LunarNav-A-v0 with ``DummyVecEnv``
-and ``torch.set_num_threads(1)`` unless said:
+Settings compared, each on the memory observation with ``DummyVecEnv``:
 
-* ``shipped``: agents/hyperparams/ppo.yml (8 envs, 256 steps, batch 512, 5 epochs), the
-  settings of the shipped PPO model;
-* ``shipped, 2 threads``: the same hyperparameters with ``torch.set_num_threads(2)``
-  (``lunar-nav train --threads 2``): faster gradient updates on 2 cores, other weights
-  (another rounding), so not how the shipped models were trained;
+* ``ppo.yml, 2 threads``: agents/hyperparams/ppo.yml (8 envs, 256 steps, batch 512, 5
+  epochs) on LunarNav-A-v0 with ``torch.set_num_threads(2)`` (``lunar-nav train --threads
+  2``): the settings of the shipped ``ppo_memory_A``;
+* ``ppo.yml, 1 thread``: the same with one thread (``lunar-nav train``'s default). On this
+  configuration the two thread counts train other weights (the gradient sums are split
+  differently);
+* ``ppo.yml, 6 fields, 2 threads``: the same file on A, B and C x paper and closed fields
+  (12 envs: 8 rounded up to a multiple of 6), started from ``bc_dagger_rapf``: the
+  fine-tuning of the shipped ``bc_dagger_ppo``, whose weights are the same, bit for bit,
+  with one thread or two;
 * ``tuned, 2 threads``: agents/hyperparams/ppo_tuned.yml (the Optuna study's best: 512
-  steps, batch 256, 3 epochs) with two threads, the settings of ``ppo_tuned_memory_A``;
-* ``sb3-default``: the same envs with SB3's default batch 64 and 10 epochs.
+  steps, batch 256, 3 epochs), the settings of ``ppo_tuned_memory_A``;
+* ``sb3-default, 1 thread``: ppo.yml's envs with SB3's default batch 64 and 10 epochs.
 
 Each is timed ``--repeats`` times for ``--timesteps`` steps (after a warm-up rollout); the
-medians and their ratio are printed. The env alone (random actions) is timed too.
+medians and their ratio are printed. The envs alone are timed too (``venv.step`` only):
+on scenario A's paper field (8 envs) and on the six fields (12 envs) with random actions,
+and on the six fields driven by ``bc_dagger_rapf`` (a policy that travels, so that the
+obstacle memory each env's ray encoding reads fills as in the fine-tuning).
 
 Every measurement runs in a fresh Python process, as ``lunar-nav train`` trains one model
 per process, so that the envs and models of one measurement (and the heap the garbage
@@ -33,25 +40,51 @@ import subprocess
 import sys
 import time
 
+#: The six training configurations of ``bc_dagger_ppo`` after the first (A, paper).
+SIX_FIELDS = [(e, {"obstacle_region": r}) for e in ("LunarNav-A-v0", "LunarNav-B-v0",
+              "LunarNav-C-v0") for r in ("paper", "full")][1:]  # fmt: skip
 
-def env_only(steps: int) -> float:
+
+def env_only(steps: int, six: bool = False, cloned: bool = False) -> float:
+    """Env steps/s of the training envs alone, with random actions or (`cloned`) driven by
+    ``bc_dagger_rapf``'s policy, whose forward pass is left out of the time."""
     import numpy as np
 
     from agents.rl.envs import make_train_env
 
-    venv = make_train_env("LunarNav-A-v0", "memory", 8, 0)
-    venv.reset()
+    venv = make_train_env("LunarNav-A-v0", "memory", 8, 0,
+                          {"obstacle_region": "paper"} if six else None,
+                          also=SIX_FIELDS if six else ())  # fmt: skip
+    obs = venv.reset()
+    n = venv.num_envs
     rng = np.random.default_rng(0)
-    t0 = time.perf_counter()
-    for _ in range(steps // 8):
-        venv.step(rng.uniform(-1, 1, (8, 2)).astype(np.float32))
-    return steps / (time.perf_counter() - t0)
+    if cloned:
+        import torch
+        from stable_baselines3 import PPO
+
+        from agents.policies.sb3 import MODELS_DIR
+
+        torch.set_num_threads(1)
+        model = PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
+    spent = 0.0
+    for _ in range(steps // n):
+        if cloned:
+            action, _ = model.predict(obs, deterministic=False)
+        else:
+            action = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        t0 = time.perf_counter()
+        obs, *_ = venv.step(action)
+        spent += time.perf_counter() - t0
+    return (steps // n) * n / spent
 
 
-def ppo_rate(steps: int, overrides: dict, threads: int = 1, conf: str | None = None) -> float:
+def ppo_rate(
+    steps: int, overrides: dict, threads: int = 1, conf: str | None = None, six: bool = False
+) -> float:
     import torch
     from stable_baselines3 import PPO
 
+    from agents.policies.sb3 import MODELS_DIR
     from agents.rl import hyperparams
     from agents.rl.envs import make_train_env
 
@@ -59,22 +92,32 @@ def ppo_rate(steps: int, overrides: dict, threads: int = 1, conf: str | None = N
     path = hyperparams.HYPERPARAMS_DIR / conf if conf else None
     zoo, kwargs = hyperparams.load("ppo", "LunarNav-A-v0", path)
     kwargs.update(overrides)
-    venv = make_train_env("LunarNav-A-v0", "memory", int(zoo["n_envs"]), 0)
+    also = SIX_FIELDS if six else ()
+    venv = make_train_env("LunarNav-A-v0", "memory", int(zoo["n_envs"]), 0,
+                          {"obstacle_region": "paper"} if six else None, also=also)  # fmt: skip
     model = PPO(zoo["policy"], venv, device="cpu", seed=0, verbose=0, **kwargs)
-    model.learn(kwargs["n_steps"] * zoo["n_envs"])  # warm-up: one rollout and update
+    if six:  # as `lunar-nav train --init-from agents/models/bc_dagger_rapf.zip`
+        source = PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
+        model.policy.load_state_dict(source.policy.state_dict())
+    model.learn(kwargs["n_steps"] * venv.num_envs)  # warm-up: one rollout and update
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - t0)
 
 
-#: name -> (hyperparameter overrides, torch threads, YAML file under agents/hyperparams)
+#: name -> (hyperparameter overrides, torch threads, YAML file under agents/hyperparams,
+#: the six fields of bc_dagger_ppo)
 SETTINGS = {
-    "shipped": ({}, 1, None),
-    "shipped, 2 threads": ({}, 2, None),
-    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml"),
-    "sb3-default": ({"batch_size": 64, "n_epochs": 10}, 1, None),
+    "ppo.yml, 2 threads": ({}, 2, None, False),
+    "ppo.yml, 1 thread": ({}, 1, None, False),
+    "ppo.yml, 6 fields, 2 threads": ({}, 2, None, True),
+    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml", False),
+    "sb3-default, 1 thread": ({"batch_size": 64, "n_epochs": 10}, 1, None, False),
 }
 ENV_ONLY = "env only (random actions)"
+ENV_ONLY_SIX = "env only, 6 fields"
+ENV_CLONED_SIX = "env only, 6 fields, cloned policy"
+ENV_SETTINGS = {ENV_ONLY: (False, False), ENV_ONLY_SIX: (True, False), ENV_CLONED_SIX: (True, True)}
 
 
 def measure(name: str, steps: int) -> float:
@@ -95,22 +138,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)  # a child process
     args = ap.parse_args(argv)
     if args.one is not None:
-        if args.one == ENV_ONLY:
-            rate = env_only(args.timesteps)
+        if args.one in ENV_SETTINGS:
+            rate = env_only(args.timesteps, *ENV_SETTINGS[args.one])
         else:
             rate = ppo_rate(args.timesteps, *SETTINGS[args.one])
         print(json.dumps({"rate": rate}))
         return 0
-    rates: dict[str, list[float]] = {k: [] for k in (*SETTINGS, ENV_ONLY)}
+    rates: dict[str, list[float]] = {k: [] for k in (*SETTINGS, *ENV_SETTINGS)}
     for _ in range(args.repeats):  # interleaved, so that machine noise hits all alike
         for name in rates:
             rates[name].append(measure(name, args.timesteps))
     for name, r in rates.items():
-        print(f"{name:28s} median {statistics.median(r):7.0f} env steps/s  "
+        print(f"{name:34s} median {statistics.median(r):7.0f} env steps/s  "
               f"({', '.join(f'{v:.0f}' for v in r)})")  # fmt: skip
     med = {k: statistics.median(r) for k, r in rates.items()}
-    print(f"shipped / sb3-default: {med['shipped'] / med['sb3-default']:.2f}x")
-    print(f"shipped, 2 threads / shipped: {med['shipped, 2 threads'] / med['shipped']:.2f}x")
+    two, one = med["ppo.yml, 2 threads"], med["ppo.yml, 1 thread"]
+    print(f"ppo.yml, 1 thread / sb3-default, 1 thread: {one / med['sb3-default, 1 thread']:.2f}x")
+    print(f"ppo.yml, 2 threads / 1 thread: {two / one:.2f}x")
     return 0
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 
@@ -34,6 +35,22 @@ def run_group(run: Path) -> tuple[tuple[str, ...], tuple[str, ...], int, dict]:
         maps = int(cfg["eval_maps"])
     kwargs.pop("obstacle_region", None)
     return scen, regions, maps, kwargs
+
+
+def init_steps(cfg: dict) -> int:
+    """Env steps behind the model a run started from (``--init-from``: its card's
+    ``timesteps``, expert-labelled steps for BC + DAgger), 0 for a run from scratch; the
+    run's curve is drawn that far right, so that the x axis counts every env step."""
+    if not cfg.get("init_from"):
+        return 0
+    from agents.rl.cards import read_card
+
+    card = Path(cfg["init_from"]).with_suffix(".json")
+    if not card.exists():
+        print(f"warning: no card {card}: the steps before this run are not counted",
+              file=sys.stderr)  # fmt: skip
+        return 0
+    return int(read_card(card)["timesteps"])
 
 
 def reference(scen, regions, maps, kwargs, root: Path) -> dict[str, tuple[float, float]]:
@@ -92,12 +109,16 @@ def main(argv: list[str] | None = None) -> int:
                 curve = read_curve(run / "curve.csv")
                 cfg = json.loads((run / "config.json").read_text())
                 label = f"{cfg['algo']} ({cfg.get('obs', 'memory')}): {run.name}"
-                ax.plot([r["timesteps"] for r in curve], [r[metric] for r in curve],
+                start = init_steps(cfg)
+                if start:
+                    label += f" (from {Path(cfg['init_from']).stem}: {start:,} steps before)"
+                ax.plot([start + r["timesteps"] for r in curve], [r[metric] for r in curve],
                         marker="o", ms=3, label=label)  # fmt: skip
             for pol, style in (("rapf", "--"), ("a_star", ":")):
                 ax.axhline(ref[pol][col], ls=style, color="k",
                            label=f"{'RAPF' if pol == 'rapf' else 'A*'} (planner)")  # fmt: skip
             ax.set_xlabel("env steps (expert steps included)")
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
             ax.set_ylabel("success rate" if col == 0 else "SPL")
             ax.set_ylim(-0.02, 1.02)
             ax.set_title(title, fontsize=9)

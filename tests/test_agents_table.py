@@ -33,3 +33,28 @@ def test_rows_per_policy_and_a_paired_mcnemar_against_rapf(tmp_path, capsys):
     b, rest = reactive.split(" | ")[1].split(" / ")
     c, p = rest.rstrip(" |").split(", ")
     assert int(c) == 0 and int(b) <= 3 and 0.0 < float(p) <= 1.0  # RAPF reached all 3
+
+
+def test_rows_ordered_planners_agents_shielded():
+    order = load_script("agents_table").row_order(
+        ["safe:sb3:m", "sb3:m", "rapf", "sb3:n", "a_star", "rapf"]
+    )
+    assert order == ["rapf", "a_star", "sb3:m", "sb3:n", "safe:sb3:m"]
+
+
+def test_a_retrained_model_in_an_earlier_store_supersedes_and_says_so():
+    superseded = load_script("agents_table").superseded
+    new, old = {"sha256": "new"}, {"sha256": "old"}
+    params = [
+        ("runs/new", "paper", {"sb3:m": new}),
+        ("runs/old", "paper", {"sb3:m": old, "rapf": {"step_m": 0.1}}),
+        ("runs/old-full", "full", {"sb3:m": old}),  # another field: no conflict
+        ("runs/again", "paper", {"sb3:m": new}),  # the same model: no note
+    ]
+    notes = superseded(params)
+    assert len(notes) == 1
+    assert (
+        "sb3:m" in notes[0]
+        and "runs/old" in notes[0]
+        and notes[0].endswith("the episodes of runs/new are used")
+    )

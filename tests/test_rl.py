@@ -371,11 +371,12 @@ def test_a_training_env_over_several_configurations_alternates_them():
 
 #: Regression floors of the shipped models: successes on 20 test maps (seeds 2 000 000+)
 #: per scenario, paper field, virtual sensor, slip 1.0 (measured when set, minus a margin).
-#: Measured: bc_dagger_rapf 18 / 12, bc_dagger_ppo 20 / 18, ppo_memory_A 18 / 16 (A / C).
+#: Measured: bc_dagger_rapf 18 / 12, bc_dagger_ppo 20 / 18, ppo_memory_A 19 / 19 (A / C;
+#: the model retrained with two torch threads; the one before it had 18 / 16).
 SHIPPED_FLOORS: dict[str, dict[str, int]] = {
     "bc_dagger_rapf": {"A": 16, "C": 10},
     "bc_dagger_ppo": {"A": 18, "C": 16},
-    "ppo_memory_A": {"A": 16, "C": 14},
+    "ppo_memory_A": {"A": 17, "C": 17},
 }
 
 
@@ -422,3 +423,38 @@ def test_the_policys_fast_forward_gives_model_predicts_actions(tmp_path, algo):
     want, _ = model.predict(x, deterministic=True)
     np.testing.assert_allclose(policy._forward(x, True), want, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(policy._forward(x[3], True), want[3], rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.integration
+def test_eval_and_checkpoint_frequencies_count_every_env_made(tmp_path):
+    """With 3 configurations the YAML's 8 envs become 9; --eval-freq 576 (one rollout of
+    9 x 64 steps) must validate and checkpoint once per rollout, not every 576 // 8 = 72
+    vector steps (648 env steps)."""
+    pytest.importorskip("stable_baselines3")
+    from agents.rl.train import train
+    from agents.rl.validation import read_curve
+
+    out = tmp_path / "three"
+    train("ppo", "LunarNav-A-v0", out, obs="memory", timesteps=1152, eval_maps=1,
+          eval_freq=576, checkpoint_freq=576, progress_bar=False,
+          also=[("LunarNav-B-v0", {}), ("LunarNav-C-v0", {})],
+          overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1})  # fmt: skip
+    steps = [int(float(r["timesteps"])) for r in read_curve(out / "curve.csv")]
+    assert steps[:2] == [576, 1152]
+    saved = sorted(int(p.stem.split("_")[2]) for p in (out / "checkpoints").glob("rl_model_*"))
+    assert saved[:2] == [576, 1152]
+
+
+@pytest.mark.integration
+def test_the_card_names_the_commit_a_run_started_from(tmp_path, monkeypatch):
+    """Files edited while a run trains do not make its card say ``+dirty``."""
+    pytest.importorskip("stable_baselines3")
+    from agents.rl import cards
+    from agents.rl.train import train
+
+    answers = iter(["abc123", "abc123+dirty"])
+    monkeypatch.setattr(cards, "git_commit", lambda: next(answers))
+    path = train("ppo", "LunarNav-A-v0", tmp_path / "run", timesteps=512, eval_maps=1,
+                 eval_freq=512, checkpoint_freq=512, progress_bar=False,
+                 overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1})  # fmt: skip
+    assert json.loads(path.with_suffix(".json").read_text())["commit"] == "abc123"

@@ -119,8 +119,8 @@ def add_parser(subparsers: Any, env_kwargs_parser: Any) -> argparse.ArgumentPars
         "--threads",
         type=int,
         default=1,
-        help="torch threads (default 1, as the shipped models were trained; 2 is faster on "
-        "2 cores but trains other weights: the count is part of the run's settings)",
+        help="torch threads (default 1; 2 is faster on 2 cores, as the shipped ppo_memory_A "
+        "was trained, and may train other weights: the count is part of the run's settings)",
     )
     p.add_argument("--name", default=None, help="the model's name on its card (default: DIR)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -244,6 +244,7 @@ def train_bc_dagger(
             "command": command,
         },
     )
+    commit = cards.git_commit()  # the code this (re)start runs, not the checkout at its end
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     envs = [gym.make(c.env_id, **c.env_kwargs) for c in configs]
@@ -352,7 +353,7 @@ def train_bc_dagger(
             "seed_ranges": cards.seed_ranges(),
             "timesteps": steps_total,
             "wall_time_s": round(clock.tick(), 1),
-            "commit": cards.git_commit(),
+            "commit": commit,
             "command": command,
             "settings": asdict(settings),
             "validation": {"maps_per_config": settings.eval_maps, "last": state.get("last")},

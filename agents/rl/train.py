@@ -15,10 +15,13 @@ One run is one folder (``--out``):
 * ``model.zip`` and its card ``model.json`` (`agents.rl.cards`) at the end.
 
 Training maps come from `agents.rl.seeds.TRAIN`, validation maps from ``VALIDATION``.
-Torch threads (``threads``, ``--threads``): 1 by default, as the shipped models were
-trained. Two threads speed PPO's gradient updates on 2 cores (``scripts/
-bench_ppo_throughput.py`` measures both), but round differently: the same command with
-another thread count trains other weights, so the count is part of the run's settings
+Torch threads (``threads``, ``--threads``): 1 by default (the SAC and RecurrentPPO runs
+of the README were trained so). Two threads speed PPO's gradient updates on 2 cores
+(``scripts/bench_ppo_throughput.py`` measures both); the shipped ``ppo_memory_A`` was
+trained with two. Whether the weights change with the count depends on the sizes: PPO
+from scratch on one field (8 envs) trains other weights with two threads (the gradient
+sums are split differently), while the 12-env fine-tuning of ``bc_dagger_ppo`` gave the
+same weights, bit for bit, with one or two. So the count is part of the run's settings
 (``config.json``, the card) and a rerun with the same count gives the same model.
 """
 
@@ -112,7 +115,9 @@ def train(
         env_kwargs: `lunar_nav_env.LunarNavConfig` fields (``sensor``, ``slip``,
             ``obstacle_region``, ...).
         eval_maps: validation maps per evaluation.
-        eval_freq, checkpoint_freq: in env steps.
+        eval_freq, checkpoint_freq: in env steps of all envs together (with several
+            configurations the YAML's ``n_envs`` is rounded up to a multiple of their
+            number, `make_train_env`; the callbacks count the envs actually made).
         progress_bar: SB3's progress bar (tqdm and rich).
         name: the model's name on its card.
         command: the command line stored on the card.
@@ -163,6 +168,7 @@ def train(
         "command": command,
     }
     prepare_run(out, config)
+    commit = cards.git_commit()  # the code this (re)start runs, not the checkout at its end
     clock = cards.WallClock(out)  # a kill loses at most the time since its last rollout
     torch.set_num_threads(threads)
     cls = algo_class(algo)
@@ -210,11 +216,11 @@ def train(
     callbacks = CallbackList(
         [
             CheckpointCallback(
-                save_freq=max(checkpoint_freq // n_envs, 1),
+                save_freq=max(checkpoint_freq // venv.num_envs, 1),
                 save_path=str(out / "checkpoints"),
                 save_replay_buffer=algo == "sac",
             ),
-            make_validation_callback(eval_env, optima, out, max(eval_freq // n_envs, 1)),
+            make_validation_callback(eval_env, optima, out, max(eval_freq // venv.num_envs, 1)),
             make_wall_clock_callback(clock),
         ]
     )
@@ -251,7 +257,7 @@ def train(
             "torch_threads": threads,
             "timesteps": int(model.num_timesteps),
             "wall_time_s": round(clock.tick(), 1),
-            "commit": cards.git_commit(),
+            "commit": commit,
             "command": command,
             "hyperparams": config["hyperparams"],
             "validation": {"maps": eval_maps, "last": curve[-1] if curve else None},
