@@ -45,27 +45,39 @@ SIX_FIELDS = [(e, {"obstacle_region": r}) for e in ("LunarNav-A-v0", "LunarNav-B
               "LunarNav-C-v0") for r in ("paper", "full")][1:]  # fmt: skip
 
 
+def train_venv(n_envs: int, six: bool):
+    """The training envs: scenario A's paper field, or `SIX_FIELDS` after it (``n_envs``
+    rounded up to a multiple of 6 by `make_train_env`)."""
+    from agents.rl.envs import make_train_env
+
+    first = {"obstacle_region": "paper"} if six else None
+    return make_train_env("LunarNav-A-v0", "memory", n_envs, 0, first,
+                          also=SIX_FIELDS if six else ())  # fmt: skip
+
+
+def cloned_model():
+    """``bc_dagger_rapf``, the model ``bc_dagger_ppo``'s fine-tuning starts from."""
+    from stable_baselines3 import PPO
+
+    from agents.policies.sb3 import MODELS_DIR
+
+    return PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
+
+
 def env_only(steps: int, six: bool = False, cloned: bool = False) -> float:
     """Env steps/s of the training envs alone, with random actions or (`cloned`) driven by
     ``bc_dagger_rapf``'s policy, whose forward pass is left out of the time."""
     import numpy as np
 
-    from agents.rl.envs import make_train_env
-
-    venv = make_train_env("LunarNav-A-v0", "memory", 8, 0,
-                          {"obstacle_region": "paper"} if six else None,
-                          also=SIX_FIELDS if six else ())  # fmt: skip
+    venv = train_venv(8, six)
     obs = venv.reset()
     n = venv.num_envs
     rng = np.random.default_rng(0)
     if cloned:
         import torch
-        from stable_baselines3 import PPO
-
-        from agents.policies.sb3 import MODELS_DIR
 
         torch.set_num_threads(1)
-        model = PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
+        model = cloned_model()
     spent = 0.0
     for _ in range(steps // n):
         if cloned:
@@ -84,21 +96,16 @@ def ppo_rate(
     import torch
     from stable_baselines3 import PPO
 
-    from agents.policies.sb3 import MODELS_DIR
     from agents.rl import hyperparams
-    from agents.rl.envs import make_train_env
 
     torch.set_num_threads(threads)
     path = hyperparams.HYPERPARAMS_DIR / conf if conf else None
     zoo, kwargs = hyperparams.load("ppo", "LunarNav-A-v0", path)
     kwargs.update(overrides)
-    also = SIX_FIELDS if six else ()
-    venv = make_train_env("LunarNav-A-v0", "memory", int(zoo["n_envs"]), 0,
-                          {"obstacle_region": "paper"} if six else None, also=also)  # fmt: skip
+    venv = train_venv(int(zoo["n_envs"]), six)
     model = PPO(zoo["policy"], venv, device="cpu", seed=0, verbose=0, **kwargs)
     if six:  # as `lunar-nav train --init-from agents/models/bc_dagger_rapf.zip`
-        source = PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
-        model.policy.load_state_dict(source.policy.state_dict())
+        model.policy.load_state_dict(cloned_model().policy.state_dict())
     model.learn(kwargs["n_steps"] * venv.num_envs)  # warm-up: one rollout and update
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
