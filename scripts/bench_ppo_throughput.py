@@ -12,6 +12,8 @@ Settings compared, each on the memory observation with ``DummyVecEnv``:
   (12 envs: 8 rounded up to a multiple of 6), started from ``bc_dagger_rapf``: the
   fine-tuning of the shipped ``bc_dagger_ppo``, whose weights are the same, bit for bit,
   with one thread or two;
+* ``..., deepcopy``: the same without `agents.rl.envs.FreshInfo`, so that SB3's
+  ``DummyVecEnv`` deep-copies every step's infos, as it did before this release;
 * ``tuned, 2 threads``: agents/hyperparams/ppo_tuned.yml (the Optuna study's best: 512
   steps, batch 256, 3 epochs), the settings of ``ppo_tuned_memory_A``;
 * ``sb3-default, 1 thread``: ppo.yml's envs with SB3's default batch 64 and 10 epochs.
@@ -45,14 +47,15 @@ SIX_FIELDS = [(e, {"obstacle_region": r}) for e in ("LunarNav-A-v0", "LunarNav-B
               "LunarNav-C-v0") for r in ("paper", "full")][1:]  # fmt: skip
 
 
-def train_venv(n_envs: int, six: bool):
+def train_venv(n_envs: int, six: bool, fresh_info: bool = True):
     """The training envs: scenario A's paper field, or `SIX_FIELDS` after it (``n_envs``
-    rounded up to a multiple of 6 by `make_train_env`)."""
+    rounded up to a multiple of 6 by `make_train_env`); without `fresh_info`, SB3's
+    ``DummyVecEnv`` deep-copies every step's infos (`agents.rl.envs.FreshInfo`)."""
     from agents.rl.envs import make_train_env
 
     first = {"obstacle_region": "paper"} if six else None
     return make_train_env("LunarNav-A-v0", "memory", n_envs, 0, first,
-                          also=SIX_FIELDS if six else ())  # fmt: skip
+                          also=SIX_FIELDS if six else (), fresh_info=fresh_info)  # fmt: skip
 
 
 def cloned_model():
@@ -64,12 +67,12 @@ def cloned_model():
     return PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
 
 
-def env_only(steps: int, six: bool = False, cloned: bool = False) -> float:
+def env_only(steps: int, six: bool = False, cloned: bool = False, fresh_info: bool = True) -> float:
     """Env steps/s of the training envs alone, with random actions or (`cloned`) driven by
     ``bc_dagger_rapf``'s policy, whose forward pass is left out of the time."""
     import numpy as np
 
-    venv = train_venv(8, six)
+    venv = train_venv(8, six, fresh_info)
     obs = venv.reset()
     n = venv.num_envs
     rng = np.random.default_rng(0)
@@ -91,7 +94,12 @@ def env_only(steps: int, six: bool = False, cloned: bool = False) -> float:
 
 
 def ppo_rate(
-    steps: int, overrides: dict, threads: int = 1, conf: str | None = None, six: bool = False
+    steps: int,
+    overrides: dict,
+    threads: int = 1,
+    conf: str | None = None,
+    six: bool = False,
+    fresh_info: bool = True,
 ) -> float:
     import torch
     from stable_baselines3 import PPO
@@ -102,7 +110,7 @@ def ppo_rate(
     path = hyperparams.HYPERPARAMS_DIR / conf if conf else None
     zoo, kwargs = hyperparams.load("ppo", "LunarNav-A-v0", path)
     kwargs.update(overrides)
-    venv = train_venv(int(zoo["n_envs"]), six)
+    venv = train_venv(int(zoo["n_envs"]), six, fresh_info)
     model = PPO(zoo["policy"], venv, device="cpu", seed=0, verbose=0, **kwargs)
     if six:  # as `lunar-nav train --init-from agents/models/bc_dagger_rapf.zip`
         model.policy.load_state_dict(cloned_model().policy.state_dict())
@@ -113,18 +121,28 @@ def ppo_rate(
 
 
 #: name -> (hyperparameter overrides, torch threads, YAML file under agents/hyperparams,
-#: the six fields of bc_dagger_ppo)
+#: the six fields of bc_dagger_ppo, `FreshInfo` on the envs)
+SIX = "ppo.yml, 6 fields, 2 threads"
+SIX_DEEPCOPY = "ppo.yml, 6 fields, 2 threads, deepcopy"
 SETTINGS = {
-    "ppo.yml, 2 threads": ({}, 2, None, False),
-    "ppo.yml, 1 thread": ({}, 1, None, False),
-    "ppo.yml, 6 fields, 2 threads": ({}, 2, None, True),
-    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml", False),
-    "sb3-default, 1 thread": ({"batch_size": 64, "n_epochs": 10}, 1, None, False),
+    "ppo.yml, 2 threads": ({}, 2, None, False, True),
+    "ppo.yml, 1 thread": ({}, 1, None, False, True),
+    SIX: ({}, 2, None, True, True),
+    SIX_DEEPCOPY: ({}, 2, None, True, False),
+    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml", False, True),
+    "sb3-default, 1 thread": ({"batch_size": 64, "n_epochs": 10}, 1, None, False, True),
 }
 ENV_ONLY = "env only (random actions)"
 ENV_ONLY_SIX = "env only, 6 fields"
 ENV_CLONED_SIX = "env only, 6 fields, cloned policy"
-ENV_SETTINGS = {ENV_ONLY: (False, False), ENV_ONLY_SIX: (True, False), ENV_CLONED_SIX: (True, True)}
+ENV_CLONED_DEEPCOPY = "env only, 6 fields, cloned, deepcopy"
+#: name -> (six fields, driven by bc_dagger_rapf, `FreshInfo`)
+ENV_SETTINGS = {
+    ENV_ONLY: (False, False, True),
+    ENV_ONLY_SIX: (True, False, True),
+    ENV_CLONED_SIX: (True, True, True),
+    ENV_CLONED_DEEPCOPY: (True, True, False),
+}
 
 
 def measure(name: str, steps: int) -> float:
@@ -162,6 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     two, one = med["ppo.yml, 2 threads"], med["ppo.yml, 1 thread"]
     print(f"ppo.yml, 1 thread / sb3-default, 1 thread: {one / med['sb3-default, 1 thread']:.2f}x")
     print(f"ppo.yml, 2 threads / 1 thread: {two / one:.2f}x")
+    print(f"6 fields, FreshInfo / SB3's deepcopy: {med[SIX] / med[SIX_DEEPCOPY]:.2f}x (PPO), "
+          f"{med[ENV_CLONED_SIX] / med[ENV_CLONED_DEEPCOPY]:.2f}x (envs alone)")  # fmt: skip
     return 0
 
 

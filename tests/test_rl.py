@@ -367,6 +367,64 @@ def test_a_training_env_over_several_configurations_alternates_them():
     assert len(set(fields)) == 4
 
 
+def _mutable_ids(value, out: set[int]) -> set[int]:
+    """Ids of every mutable object reachable from `value` (dicts, lists, arrays)."""
+    if isinstance(value, dict):
+        out.add(id(value))
+        for v in value.values():
+            _mutable_ids(v, out)
+    elif isinstance(value, (list, np.ndarray)):
+        out.add(id(value))
+        if isinstance(value, list):
+            for v in value:
+                _mutable_ids(v, out)
+    return out
+
+
+def test_infos_are_fresh_objects_so_a_shallow_copy_is_safe():
+    # FreshInfo lets DummyVecEnv copy infos one level deep; that is only safe while the env
+    # builds every step's info from new objects. Kept alive, two steps' infos share none.
+    pytest.importorskip("stable_baselines3")
+    import copy
+
+    from agents.rl.envs import FreshInfo, make_train_env
+
+    venv = make_train_env("LunarNav-C-v0", "memory", 2, 0)
+    assert all(isinstance(e, FreshInfo) for e in venv.envs)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    infos = []
+    for _ in range(600):  # driving ahead, episodes end (their infos gain terminal_observation)
+        action = np.column_stack([np.ones(2), rng.uniform(-0.3, 0.3, 2)]).astype(np.float32)
+        _, _, dones, info = venv.step(action)
+        infos.append(info)
+    assert sum("terminal_observation" in i for step in infos for i in step) >= 2
+    ids = [_mutable_ids(i, set()) for step in infos for i in step]
+    assert sum(len(i) for i in ids) == len(set().union(*ids))  # no object in two infos
+    held = infos[-1][0]
+    copied = copy.deepcopy(held)
+    assert copied.keys() == held.keys() and copied is not held
+    assert copied["pose"] is held["pose"]  # copied one level deep
+
+
+def test_fresh_info_does_not_change_what_ppo_learns():
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.rl.envs import make_train_env
+
+    torch.set_num_threads(1)
+    params = []
+    for fresh in (True, False):
+        venv = make_train_env("LunarNav-A-v0", "memory", 2, 3, fresh_info=fresh)
+        model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0,
+                    device="cpu", verbose=0)  # fmt: skip
+        model.learn(384)
+        params.append(torch.nn.utils.parameters_to_vector(model.policy.parameters()))
+    assert torch.equal(params[0], params[1])
+
+
 # ------------------------------------------------------------------ shipped models
 
 #: Regression floors of the shipped models: successes on 20 test maps (seeds 2 000 000+)

@@ -5,7 +5,7 @@ A card says what the model is and how to remake it: ``algo``, ``env_id`` (and
 `agents.policies.sb3` builds the observation), ``wrappers``, ``seed``, the seed ranges,
 ``timesteps`` (env steps, expert steps included), ``wall_time_s``, ``commit``, ``command``
 (the command line that made it), ``validation`` (the last validation figures) and
-``evaluation`` (filled by ``scripts/rl_table.py`` from a benchmark store).
+``evaluation`` (filled by ``scripts/ship_model.py`` from benchmark stores).
 """
 
 from __future__ import annotations

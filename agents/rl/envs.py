@@ -74,6 +74,33 @@ class FixedSeeds(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class _ShallowInfo(dict):
+    """An info dict that ``copy.deepcopy`` copies one level deep (see `FreshInfo`)."""
+
+    def __deepcopy__(self, memo: dict) -> _ShallowInfo:
+        return _ShallowInfo(self)
+
+
+class FreshInfo(gym.Wrapper):
+    """Marks each step's info dict as safe to copy shallowly.
+
+    SB3's ``DummyVecEnv.step_wait`` returns ``deepcopy`` of the envs' info dicts, so that an
+    env that reuses an object it returned cannot change an info the caller holds. A LunarNav
+    info is built afresh at every step (new arrays, lists and dicts; `Monitor` adds a new
+    ``episode`` dict), so that copy protects nothing here, and it walks some 40 objects per
+    env and step: a quarter of the training envs' time (measured with cProfile on the
+    fine-tuning of ``bc_dagger_ppo``; ``scripts/bench_ppo_throughput.py`` times both). Rather
+    than replace SB3's vector env, this wrapper, outermost on each env, returns the info as
+    a dict whose ``__deepcopy__`` copies the top level only. Values are untouched, so
+    training gives the same weights with it or without it (tested); a test checks that two
+    steps' infos share no mutable object, the condition this relies on.
+    """
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, _ShallowInfo(info)
+
+
 def check_obs_mode(obs: str) -> str:
     if obs not in OBS_MODES:
         raise ValueError(f"unknown observation mode {obs!r}; choose from {', '.join(OBS_MODES)}")
@@ -104,13 +131,15 @@ def make_train_env(
     env_kwargs: dict[str, Any] | None = None,
     encoder: dict[str, Any] | None = None,
     also: Sequence[tuple[str, dict[str, Any]]] = (),
+    fresh_info: bool = True,
 ) -> Any:
     """A ``DummyVecEnv`` of `n_envs` monitored training envs (maps from `seeds.TRAIN`).
 
     Env i runs configuration ``i % k`` of the k configurations ``(env_id, env_kwargs)``
     followed by `also` (other env ids or obstacle regions), so a run can train on several
     scenarios at once; `n_envs` is rounded up to a multiple of k. SB3's ``Monitor`` wraps
-    each env; ``DummyVecEnv`` runs them in this process.
+    each env, and `FreshInfo` (unless `fresh_info` is false: the throughput benchmark's
+    comparison) wraps that; ``DummyVecEnv`` runs them in this process.
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -127,7 +156,8 @@ def make_train_env(
 
         def make() -> gym.Env:
             env = gym.make(eid, **kw)
-            return Monitor(wrap_obs(TrainingSeeds(env, seed + i), obs, encoder))
+            monitored = Monitor(wrap_obs(TrainingSeeds(env, seed + i), obs, encoder))
+            return FreshInfo(monitored) if fresh_info else monitored
 
         return make
 
@@ -151,7 +181,7 @@ def make_eval_env(
 
     def make() -> gym.Env:
         env = gym.make(env_id, **dict(env_kwargs or {}))
-        return Monitor(wrap_obs(FixedSeeds(env, seeds), obs, encoder))
+        return FreshInfo(Monitor(wrap_obs(FixedSeeds(env, seeds), obs, encoder)))
 
     return DummyVecEnv([make])
 
