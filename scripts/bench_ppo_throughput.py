@@ -31,6 +31,7 @@ the differences measured (the same measurement gave 2 000-2 800 env steps/s with
 hour): compare the ratios of one run, not figures of runs made at different times.
 
     python scripts/bench_ppo_throughput.py [--timesteps 40960] [--repeats 3]
+    python scripts/bench_ppo_throughput.py --split [--timesteps 9600]   # one env step's parts
 """
 
 from __future__ import annotations
@@ -91,6 +92,64 @@ def env_only(steps: int, six: bool = False, cloned: bool = False, fresh_info: bo
         obs, *_ = venv.step(action)
         spent += time.perf_counter() - t0
     return (steps // n) * n / spent
+
+
+def env_split(steps: int) -> dict[str, float]:
+    """Microseconds per env step of the fine-tuning's 12 envs driven by ``bc_dagger_rapf``
+    (after a 200-step warm-up): ``venv.step`` as a whole, and within it the env's own step
+    (physics, sensing, reward), the memory encoding (`MemoryEncoder.encode`: the memory
+    update and the ray casting, also given alone) and the deep copy of the infos that SB3's
+    ``DummyVecEnv`` makes without `agents.rl.envs.FreshInfo` (timed on the last step's
+    infos). Each part is timed by wrapping its method with a clock, not by a profiler,
+    whose per-call cost inflates Python-heavy code such as ``copy.deepcopy``."""
+    import copy
+    import timeit
+
+    import torch
+
+    from lunar_nav_env.env import LunarNavEnv
+    from lunar_nav_env.memory import ObstacleMemory
+    from lunar_nav_env.wrappers import MemoryEncoder
+
+    parts = {"env step": (LunarNavEnv, "step"), "encoding": (MemoryEncoder, "encode"),
+             "memory update": (ObstacleMemory, "update"), "rays": (MemoryEncoder, "rays_m")}  # fmt: skip
+    spent = dict.fromkeys(parts, 0.0)
+
+    def clocked(key, f):
+        def call(*a, **k):
+            t0 = time.perf_counter()
+            out = f(*a, **k)
+            spent[key] += time.perf_counter() - t0
+            return out
+
+        return call
+
+    originals = {k: getattr(c, m) for k, (c, m) in parts.items()}
+    for k, (c, m) in parts.items():
+        setattr(c, m, clocked(k, originals[k]))
+    try:
+        torch.set_num_threads(1)
+        venv = train_venv(8, True)
+        model = cloned_model()
+        obs = venv.reset()
+        for _ in range(200):
+            obs, *_ = venv.step(model.predict(obs, deterministic=False)[0])
+        spent.update(dict.fromkeys(parts, 0.0))
+        total, n = 0.0, 0
+        for _ in range(max(steps // venv.num_envs, 1)):
+            action = model.predict(obs, deterministic=False)[0]
+            t0 = time.perf_counter()
+            obs, *_ = venv.step(action)
+            total += time.perf_counter() - t0
+            n += venv.num_envs
+        infos = [dict(i) for i in venv.buf_infos]
+        copy_s = timeit.timeit(lambda: copy.deepcopy(infos), number=500) / 500
+    finally:
+        for k, (c, m) in parts.items():
+            setattr(c, m, originals[k])
+    out = {"venv.step": 1e6 * total / n, **{k: 1e6 * v / n for k, v in spent.items()}}
+    out["info deepcopy"] = 1e6 * copy_s / venv.num_envs
+    return out
 
 
 def ppo_rate(
@@ -161,7 +220,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timesteps", type=int, default=40960)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)  # a child process
+    ap.add_argument("--split", action="store_true",
+                    help="only time the parts of an env step of the fine-tuning (env_split)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.split:
+        for name, us in env_split(args.timesteps).items():
+            print(f"{name:14s} {us:6.0f} us per env step")
+        return 0
     if args.one is not None:
         if args.one in ENV_SETTINGS:
             rate = env_only(args.timesteps, *ENV_SETTINGS[args.one])
@@ -174,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         for name in rates:
             rates[name].append(measure(name, args.timesteps))
     for name, r in rates.items():
-        print(f"{name:34s} median {statistics.median(r):7.0f} env steps/s  "
+        print(f"{name:40s} median {statistics.median(r):7.0f} env steps/s  "
               f"({', '.join(f'{v:.0f}' for v in r)})")  # fmt: skip
     med = {k: statistics.median(r) for k, r in rates.items()}
     two, one = med["ppo.yml, 2 threads"], med["ppo.yml, 1 thread"]

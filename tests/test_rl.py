@@ -429,11 +429,11 @@ def test_fresh_info_does_not_change_what_ppo_learns():
 
 #: Regression floors of the shipped models: successes on 20 test maps (seeds 2 000 000+)
 #: per scenario, paper field, virtual sensor, slip 1.0 (measured when set, minus a margin).
-#: Measured: bc_dagger_rapf 18 / 12, bc_dagger_ppo 20 / 18, ppo_memory_A 19 / 19 (A / C;
-#: the model retrained with two torch threads; the one before it had 18 / 16).
+#: Measured: bc_dagger_rapf 18 / 16, bc_dagger_ppo 19 / 19, ppo_memory_A 19 / 19 (A / C;
+#: the models of this release; those they replaced had 18 / 12, 20 / 18 and 18 / 16).
 SHIPPED_FLOORS: dict[str, dict[str, int]] = {
-    "bc_dagger_rapf": {"A": 16, "C": 10},
-    "bc_dagger_ppo": {"A": 18, "C": 16},
+    "bc_dagger_rapf": {"A": 16, "C": 14},
+    "bc_dagger_ppo": {"A": 17, "C": 17},
     "ppo_memory_A": {"A": 17, "C": 17},
 }
 

@@ -87,11 +87,12 @@ class FreshInfo(gym.Wrapper):
     SB3's ``DummyVecEnv.step_wait`` returns ``deepcopy`` of the envs' info dicts, so that an
     env that reuses an object it returned cannot change an info the caller holds. A LunarNav
     info is built afresh at every step (new arrays, lists and dicts; `Monitor` adds a new
-    ``episode`` dict), so that copy protects nothing here, and it walks some 40 objects per
-    env and step: a quarter of the training envs' time (measured with cProfile on the
-    fine-tuning of ``bc_dagger_ppo``; ``scripts/bench_ppo_throughput.py`` times both). Rather
-    than replace SB3's vector env, this wrapper, outermost on each env, returns the info as
-    a dict whose ``__deepcopy__`` copies the top level only. Values are untouched, so
+    ``episode`` dict), so that copy protects nothing here. It walks some 40 objects per env
+    and step: 18 us of the 270 us an env step of ``bc_dagger_ppo``'s fine-tuning takes
+    (``timeit`` on its 12 envs driven by ``bc_dagger_rapf``), about 3 % of the training time,
+    too little for ``scripts/bench_ppo_throughput.py`` to resolve on this machine (its
+    ``deepcopy`` rows). Rather than replace SB3's vector env, this wrapper, outermost on each
+    env, returns the info as a dict whose ``__deepcopy__`` copies the top level only. Values are untouched, so
     training gives the same weights with it or without it (tested); a test checks that two
     steps' infos share no mutable object, the condition this relies on.
     """
