@@ -68,30 +68,38 @@ def cloned_model():
     return PPO.load(str(MODELS_DIR / "bc_dagger_rapf.zip"), device="cpu")
 
 
+def drive(venv, steps: int, model=None, rng=None, obs=None):
+    """Step `venv` for about `steps` env steps with `model`'s actions (its forward pass left
+    out of the time) or random ones from `rng`, from observation `obs` (None: reset first);
+    returns (seconds in ``venv.step``, env steps, the last observation)."""
+    obs = venv.reset() if obs is None else obs
+    n = venv.num_envs
+    spent = 0.0
+    for _ in range(max(steps // n, 1)):
+        if model is not None:
+            action, _ = model.predict(obs, deterministic=False)
+        else:
+            action = rng.uniform(-1, 1, (n, 2)).astype("float32")
+        t0 = time.perf_counter()
+        obs, *_ = venv.step(action)
+        spent += time.perf_counter() - t0
+    return spent, max(steps // n, 1) * n, obs
+
+
 def env_only(steps: int, six: bool = False, cloned: bool = False, fresh_info: bool = True) -> float:
     """Env steps/s of the training envs alone, with random actions or (`cloned`) driven by
     ``bc_dagger_rapf``'s policy, whose forward pass is left out of the time."""
     import numpy as np
 
     venv = train_venv(8, six, fresh_info)
-    obs = venv.reset()
-    n = venv.num_envs
-    rng = np.random.default_rng(0)
+    model = None
     if cloned:
         import torch
 
         torch.set_num_threads(1)
         model = cloned_model()
-    spent = 0.0
-    for _ in range(steps // n):
-        if cloned:
-            action, _ = model.predict(obs, deterministic=False)
-        else:
-            action = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-        t0 = time.perf_counter()
-        obs, *_ = venv.step(action)
-        spent += time.perf_counter() - t0
-    return (steps // n) * n / spent
+    spent, n, _ = drive(venv, steps, model, np.random.default_rng(0))
+    return n / spent
 
 
 def env_split(steps: int) -> dict[str, float]:
@@ -131,17 +139,9 @@ def env_split(steps: int) -> dict[str, float]:
         torch.set_num_threads(1)
         venv = train_venv(8, True)
         model = cloned_model()
-        obs = venv.reset()
-        for _ in range(200):
-            obs, *_ = venv.step(model.predict(obs, deterministic=False)[0])
+        *_, obs = drive(venv, 200 * venv.num_envs, model)  # warm-up: the memories fill
         spent.update(dict.fromkeys(parts, 0.0))
-        total, n = 0.0, 0
-        for _ in range(max(steps // venv.num_envs, 1)):
-            action = model.predict(obs, deterministic=False)[0]
-            t0 = time.perf_counter()
-            obs, *_ = venv.step(action)
-            total += time.perf_counter() - t0
-            n += venv.num_envs
+        total, n, _ = drive(venv, steps, model, obs=obs)
         infos = [dict(i) for i in venv.buf_infos]
         copy_s = timeit.timeit(lambda: copy.deepcopy(infos), number=500) / 500
     finally:

@@ -92,9 +92,9 @@ class FreshInfo(gym.Wrapper):
     (``timeit`` on its 12 envs driven by ``bc_dagger_rapf``), about 3 % of the training time,
     too little for ``scripts/bench_ppo_throughput.py`` to resolve on this machine (its
     ``deepcopy`` rows). Rather than replace SB3's vector env, this wrapper, outermost on each
-    env, returns the info as a dict whose ``__deepcopy__`` copies the top level only. Values are untouched, so
-    training gives the same weights with it or without it (tested); a test checks that two
-    steps' infos share no mutable object, the condition this relies on.
+    env, returns the info as a dict whose ``__deepcopy__`` copies the top level only. Values
+    are untouched, so training gives the same weights with it or without it (tested); a test
+    checks that two steps' infos share no mutable object, the condition this relies on.
     """
 
     def step(self, action):
