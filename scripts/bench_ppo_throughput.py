@@ -1,19 +1,21 @@
 """PPO training throughput (env steps/s) on this machine, side by side in one run.
 
-Settings compared, each on the memory observation with ``DummyVecEnv``:
+Settings compared, each on the memory observation:
 
 * ``ppo.yml, 2 threads``: agents/hyperparams/ppo.yml (8 envs, 256 steps, batch 512, 5
   epochs) on LunarNav-A-v0 with ``torch.set_num_threads(2)`` (``lunar-nav train --threads
-  2``): the settings of the shipped ``ppo_memory_A``;
-* ``ppo.yml, 1 thread``: the same with one thread (``lunar-nav train``'s default). On this
-  configuration the two thread counts train other weights (the gradient sums are split
-  differently);
+  2``) and SB3's ``DummyVecEnv`` (``--processes 1``): the settings of the shipped
+  ``ppo_memory_A``;
+* ``..., 2 processes``: the same with the envs stepped in two processes
+  (`agents.rl.vec_env.SplitVecEnv`, ``lunar-nav train``'s default on two or more CPUs,
+  one torch thread during rollouts: `RolloutThreads`); the same weights, bit for bit;
+* ``ppo.yml, 1 thread``: one thread, one process. On this configuration the two thread
+  counts train other weights (the gradient sums are split differently);
 * ``ppo.yml, 6 fields, 2 threads``: the same file on A, B and C x paper and closed fields
   (12 envs: 8 rounded up to a multiple of 6), started from ``bc_dagger_rapf``: the
   fine-tuning of the shipped ``bc_dagger_ppo``, whose weights are the same, bit for bit,
-  with one thread or two;
-* ``..., deepcopy``: the same without `agents.rl.envs.FreshInfo`, so that SB3's
-  ``DummyVecEnv`` deep-copies every step's infos, as it did before this release;
+  with one thread or two, one process or two; the same with two processes; and with one
+  thread and two processes, what ``bc_dagger_ppo``'s card command (no ``--threads``) runs;
 * ``tuned, 2 threads``: agents/hyperparams/ppo_tuned.yml (the Optuna study's best: 512
   steps, batch 256, 3 epochs), the settings of ``ppo_tuned_memory_A``;
 * ``sb3-default, 1 thread``: ppo.yml's envs with SB3's default batch 64 and 10 epochs.
@@ -22,7 +24,8 @@ Each is timed ``--repeats`` times for ``--timesteps`` steps (after a warm-up rol
 medians and their ratio are printed. The envs alone are timed too (``venv.step`` only):
 on scenario A's paper field (8 envs) and on the six fields (12 envs) with random actions,
 and on the six fields driven by ``bc_dagger_rapf`` (a policy that travels, so that the
-obstacle memory each env's ray encoding reads fills as in the fine-tuning).
+obstacle memory each env's ray encoding reads fills as in the fine-tuning), in one
+process and in two.
 
 Every measurement runs in a fresh Python process, as ``lunar-nav train`` trains one model
 per process, so that the envs and models of one measurement (and the heap the garbage
@@ -48,15 +51,14 @@ SIX_FIELDS = [(e, {"obstacle_region": r}) for e in ("LunarNav-A-v0", "LunarNav-B
               "LunarNav-C-v0") for r in ("paper", "full")][1:]  # fmt: skip
 
 
-def train_venv(n_envs: int, six: bool, fresh_info: bool = True):
+def train_venv(n_envs: int, six: bool, processes: int = 1):
     """The training envs: scenario A's paper field, or `SIX_FIELDS` after it (``n_envs``
-    rounded up to a multiple of 6 by `make_train_env`); without `fresh_info`, SB3's
-    ``DummyVecEnv`` deep-copies every step's infos (`agents.rl.envs.FreshInfo`)."""
+    rounded up to a multiple of 6 by `make_train_env`), stepped in `processes` processes."""
     from agents.rl.envs import make_train_env
 
     first = {"obstacle_region": "paper"} if six else None
     return make_train_env("LunarNav-A-v0", "memory", n_envs, 0, first,
-                          also=SIX_FIELDS if six else (), fresh_info=fresh_info)  # fmt: skip
+                          also=SIX_FIELDS if six else (), processes=processes)  # fmt: skip
 
 
 def cloned_model():
@@ -86,12 +88,13 @@ def drive(venv, steps: int, model=None, rng=None, obs=None):
     return spent, max(steps // n, 1) * n, obs
 
 
-def env_only(steps: int, six: bool = False, cloned: bool = False, fresh_info: bool = True) -> float:
-    """Env steps/s of the training envs alone, with random actions or (`cloned`) driven by
-    ``bc_dagger_rapf``'s policy, whose forward pass is left out of the time."""
+def env_only(steps: int, six: bool = False, cloned: bool = False, processes: int = 1) -> float:
+    """Env steps/s of the training envs alone (in `processes` processes), with random
+    actions or (`cloned`) driven by ``bc_dagger_rapf``'s policy, whose forward pass is left
+    out of the time."""
     import numpy as np
 
-    venv = train_venv(8, six, fresh_info)
+    venv = train_venv(8, six, processes)
     model = None
     if cloned:
         import torch
@@ -99,6 +102,7 @@ def env_only(steps: int, six: bool = False, cloned: bool = False, fresh_info: bo
         torch.set_num_threads(1)
         model = cloned_model()
     spent, n, _ = drive(venv, steps, model, np.random.default_rng(0))
+    venv.close()
     return n / spent
 
 
@@ -158,49 +162,58 @@ def ppo_rate(
     threads: int = 1,
     conf: str | None = None,
     six: bool = False,
-    fresh_info: bool = True,
+    processes: int = 1,
 ) -> float:
+    """Env steps/s of PPO's ``learn`` with these settings, as ``lunar-nav train`` runs
+    them (with several env processes and threads, `RolloutThreads`)."""
     import torch
     from stable_baselines3 import PPO
 
     from agents.rl import hyperparams
+    from agents.rl.vec_env import RolloutThreads
 
     torch.set_num_threads(threads)
     path = hyperparams.HYPERPARAMS_DIR / conf if conf else None
     zoo, kwargs = hyperparams.load("ppo", "LunarNav-A-v0", path)
     kwargs.update(overrides)
-    venv = train_venv(int(zoo["n_envs"]), six, fresh_info)
+    venv = train_venv(int(zoo["n_envs"]), six, processes)
+    callback = RolloutThreads(1) if processes > 1 and threads > 1 else None
     model = PPO(zoo["policy"], venv, device="cpu", seed=0, verbose=0, **kwargs)
     if six:  # as `lunar-nav train --init-from agents/models/bc_dagger_rapf.zip`
         model.policy.load_state_dict(cloned_model().policy.state_dict())
-    model.learn(kwargs["n_steps"] * venv.num_envs)  # warm-up: one rollout and update
+    model.learn(kwargs["n_steps"] * venv.num_envs, callback=callback)  # warm-up: one round
     t0 = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - t0)
+    model.learn(steps, reset_num_timesteps=False, callback=callback)
+    rate = steps / (time.perf_counter() - t0)
+    venv.close()
+    return rate
 
 
 #: name -> (hyperparameter overrides, torch threads, YAML file under agents/hyperparams,
-#: the six fields of bc_dagger_ppo, `FreshInfo` on the envs)
-SIX = "ppo.yml, 6 fields, 2 threads"
-SIX_DEEPCOPY = "ppo.yml, 6 fields, 2 threads, deepcopy"
+#: the six fields of bc_dagger_ppo, env processes)
+FIRST, FIRST_SPLIT = "ppo.yml, 2 threads", "ppo.yml, 2 threads, 2 processes"
+SIX, SIX_SPLIT = "ppo.yml, 6 fields, 2 threads", "ppo.yml, 6 fields, 2 threads, 2 processes"
+SIX_CARD = "ppo.yml, 6 fields, 1 thread, 2 processes"
 SETTINGS = {
-    "ppo.yml, 2 threads": ({}, 2, None, False, True),
-    "ppo.yml, 1 thread": ({}, 1, None, False, True),
-    SIX: ({}, 2, None, True, True),
-    SIX_DEEPCOPY: ({}, 2, None, True, False),
-    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml", False, True),
-    "sb3-default, 1 thread": ({"batch_size": 64, "n_epochs": 10}, 1, None, False, True),
+    FIRST: ({}, 2, None, False, 1),
+    FIRST_SPLIT: ({}, 2, None, False, 2),
+    "ppo.yml, 1 thread": ({}, 1, None, False, 1),
+    SIX: ({}, 2, None, True, 1),
+    SIX_SPLIT: ({}, 2, None, True, 2),
+    SIX_CARD: ({}, 1, None, True, 2),
+    "tuned, 2 threads": ({}, 2, "ppo_tuned.yml", False, 1),
+    "sb3-default, 1 thread": ({"batch_size": 64, "n_epochs": 10}, 1, None, False, 1),
 }
 ENV_ONLY = "env only (random actions)"
 ENV_ONLY_SIX = "env only, 6 fields"
 ENV_CLONED_SIX = "env only, 6 fields, cloned policy"
-ENV_CLONED_DEEPCOPY = "env only, 6 fields, cloned, deepcopy"
-#: name -> (six fields, driven by bc_dagger_rapf, `FreshInfo`)
+ENV_CLONED_SPLIT = "env only, 6 fields, cloned, 2 processes"
+#: name -> (six fields, driven by bc_dagger_rapf, env processes)
 ENV_SETTINGS = {
-    ENV_ONLY: (False, False, True),
-    ENV_ONLY_SIX: (True, False, True),
-    ENV_CLONED_SIX: (True, True, True),
-    ENV_CLONED_DEEPCOPY: (True, True, False),
+    ENV_ONLY: (False, False, 1),
+    ENV_ONLY_SIX: (True, False, 1),
+    ENV_CLONED_SIX: (True, True, 1),
+    ENV_CLONED_SPLIT: (True, True, 2),
 }
 
 
@@ -222,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)  # a child process
     ap.add_argument("--split", action="store_true",
                     help="only time the parts of an env step of the fine-tuning (env_split)")  # fmt: skip
+    ap.add_argument("--only", default=None, metavar="NAMES",
+                    help="';'-separated setting names to measure (default all)")  # fmt: skip
     args = ap.parse_args(argv)
     if args.split:
         for name, us in env_split(args.timesteps).items():
@@ -234,7 +249,15 @@ def main(argv: list[str] | None = None) -> int:
             rate = ppo_rate(args.timesteps, *SETTINGS[args.one])
         print(json.dumps({"rate": rate}))
         return 0
-    rates: dict[str, list[float]] = {k: [] for k in (*SETTINGS, *ENV_SETTINGS)}
+    names = [*SETTINGS, *ENV_SETTINGS]
+    if args.only:
+        names = [n.strip() for n in args.only.split(";")]
+        unknown = [n for n in names if n not in SETTINGS and n not in ENV_SETTINGS]
+        if unknown:
+            ap.error(
+                f"unknown setting {unknown[0]!r}; choose from {'; '.join((*SETTINGS, *ENV_SETTINGS))}"
+            )
+    rates: dict[str, list[float]] = {k: [] for k in names}
     for _ in range(args.repeats):  # interleaved, so that machine noise hits all alike
         for name in rates:
             rates[name].append(measure(name, args.timesteps))
@@ -242,11 +265,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:40s} median {statistics.median(r):7.0f} env steps/s  "
               f"({', '.join(f'{v:.0f}' for v in r)})")  # fmt: skip
     med = {k: statistics.median(r) for k, r in rates.items()}
-    two, one = med["ppo.yml, 2 threads"], med["ppo.yml, 1 thread"]
-    print(f"ppo.yml, 1 thread / sb3-default, 1 thread: {one / med['sb3-default, 1 thread']:.2f}x")
-    print(f"ppo.yml, 2 threads / 1 thread: {two / one:.2f}x")
-    print(f"6 fields, FreshInfo / SB3's deepcopy: {med[SIX] / med[SIX_DEEPCOPY]:.2f}x (PPO), "
-          f"{med[ENV_CLONED_SIX] / med[ENV_CLONED_DEEPCOPY]:.2f}x (envs alone)")  # fmt: skip
+    for top, bottom in ((FIRST, "ppo.yml, 1 thread"), ("ppo.yml, 1 thread", "sb3-default, 1 thread"),
+                        (FIRST_SPLIT, FIRST), (SIX_SPLIT, SIX), (SIX_CARD, SIX),
+                        (ENV_CLONED_SPLIT, ENV_CLONED_SIX)):  # fmt: skip
+        if top in med and bottom in med:
+            print(f"{top} / {bottom}: {med[top] / med[bottom]:.2f}x")
     return 0
 
 

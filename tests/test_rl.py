@@ -255,11 +255,13 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     assert res.returncode != 0 and "other settings" in res.stderr  # timesteps differ
     res = run([*cmd, "--threads", "2"])  # another thread count rounds differently
     assert res.returncode != 0 and "torch_threads" in res.stderr
-    res = run(cmd)
+    assert json.loads((out / "config.json").read_text())["env_processes"] == 2  # the default
+    res = run([*cmd, "--processes", "1"])  # the env processes change no weight: accepted
     assert res.returncode == 0, res.stderr[-2000:]
     assert "resuming" in res.stdout
     card = json.loads((out / "model.json").read_text())
     assert card["timesteps"] == 40960 and card["torch_threads"] == 1
+    assert card["env_processes"] == 1
     assert card["wall_time_s"] > 10000.0  # the time before the kill is kept, not restarted
 
 
@@ -304,6 +306,8 @@ def test_hyperparams_files_name_the_wrappers_and_parse():
         (["--algo", "ppo", "--env", "LunarNav-A-v0", "--timesteps", "0"], "positive"),
         (["--algo", "ppo", "--env", "LunarNav-A-v0", "--threads", "0"], "--threads must be"),
         (["--algo", "bc_dagger", "--env", "LunarNav-A-v0", "--threads", "2"], "--conf-file are"),
+        (["--algo", "ppo", "--env", "LunarNav-A-v0", "--processes", "0"], "--processes must be"),
+        (["--algo", "bc_dagger", "--env", "LunarNav-A-v0", "--processes", "2"], "--processes and"),
     ],
 )
 def test_train_bad_input_is_one_line(tmp_path, capsys, args, needle):

@@ -12,6 +12,7 @@ every error as one line); the torch / SB3 imports happen only when it runs.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -122,6 +123,14 @@ def add_parser(subparsers: Any, env_kwargs_parser: Any) -> argparse.ArgumentPars
         help="torch threads (default 1; 2 is faster on 2 cores, as the shipped ppo_memory_A "
         "was trained, and may train other weights: the count is part of the run's settings)",
     )
+    p.add_argument(
+        "--processes",
+        type=int,
+        default=None,
+        help="ppo, sac, recurrent_ppo: processes that step the training envs (default 2, or "
+        "1 on a one-CPU machine; 1 is SB3's DummyVecEnv). The weights are the same for any "
+        "count, bit for bit",
+    )
     p.add_argument("--name", default=None, help="the model's name on its card (default: DIR)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="run folder")
@@ -167,8 +176,10 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
             raise ValueError("bc_dagger's env steps follow from its rounds; drop --timesteps")
         if args.init_from is not None:
             raise ValueError("--init-from is a ppo option")
-        if args.threads != 1 or args.conf_file is not None:
-            raise ValueError("--threads and --conf-file are options of ppo, sac and recurrent_ppo")
+        if args.threads != 1 or args.conf_file is not None or args.processes is not None:
+            raise ValueError(
+                "--threads, --processes and --conf-file are options of ppo, sac and recurrent_ppo"
+            )
         given = {k: getattr(args, k) for k in _dagger_defaults() if getattr(args, k) is not None}
         if args.eval_maps is not None:
             given["eval_maps"] = args.eval_maps
@@ -187,6 +198,9 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
                 raise ValueError(f"--{k.replace('_', '-')} is a bc_dagger option")
         if args.timesteps is not None and args.timesteps < 1:
             raise ValueError(f"--timesteps must be positive, got {args.timesteps}")
+        processes = min(2, os.cpu_count() or 1) if args.processes is None else args.processes
+        if processes < 1:
+            raise ValueError(f"--processes must be at least 1, got {processes}")
         path = train(
             args.algo,
             configs[0][0],
@@ -204,6 +218,7 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
             also=configs[1:],
             init_from=Path(args.init_from) if args.init_from else None,
             threads=args.threads,
+            processes=processes,
             conf_file=Path(args.conf_file) if args.conf_file else None,
         )
     print(f"model: {path} (card {path.with_suffix('.json').name})")

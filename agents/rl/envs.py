@@ -1,9 +1,10 @@
 """Training and validation envs for SB3: seeds from their own range, the chosen wrapper.
 
-`make_train_env` builds SB3's ``DummyVecEnv`` of ``Monitor``-ed envs (faster than
-``SubprocVecEnv`` here, where PPO is bound by its gradient updates and the env runs at ~48k
-steps/s) with `TrainingSeeds` and the observation wrapper, one or several configurations
-(not SB3's ``make_vec_env``, which takes one env id). `make_eval_env`
+`make_train_env` builds SB3's ``DummyVecEnv`` of ``Monitor``-ed envs with `TrainingSeeds`
+and the observation wrapper, one or several configurations (not SB3's ``make_vec_env``,
+which takes one env id), or the same envs as an `agents.rl.vec_env.SplitVecEnv` stepped
+in several processes (SB3's ``SubprocVecEnv``, one process per env, was slower than
+``DummyVecEnv`` here: its messages cost more than these envs' steps). `make_eval_env`
 cycles through fixed validation seeds and records each episode's outcome for SPL.
 """
 
@@ -133,14 +134,17 @@ def make_train_env(
     encoder: dict[str, Any] | None = None,
     also: Sequence[tuple[str, dict[str, Any]]] = (),
     fresh_info: bool = True,
+    processes: int = 1,
 ) -> Any:
-    """A ``DummyVecEnv`` of `n_envs` monitored training envs (maps from `seeds.TRAIN`).
+    """A ``DummyVecEnv`` of `n_envs` monitored training envs (maps from `seeds.TRAIN`),
+    or with `processes` > 1 an `agents.rl.vec_env.SplitVecEnv` of the same envs, stepped
+    in that many processes at once (the same weights, bit for bit).
 
     Env i runs configuration ``i % k`` of the k configurations ``(env_id, env_kwargs)``
     followed by `also` (other env ids or obstacle regions), so a run can train on several
     scenarios at once; `n_envs` is rounded up to a multiple of k. SB3's ``Monitor`` wraps
     each env, and `FreshInfo` (unless `fresh_info` is false: the throughput benchmark's
-    comparison) wraps that; ``DummyVecEnv`` runs them in this process.
+    comparison) wraps that.
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -156,13 +160,22 @@ def make_train_env(
         eid, kw = configs[i % k]
 
         def make() -> gym.Env:
+            import lunar_nav_env  # noqa: F401  (registers the ids in a SplitVecEnv worker)
+
             env = gym.make(eid, **kw)
             monitored = Monitor(wrap_obs(TrainingSeeds(env, seed + i), obs, encoder))
             return FreshInfo(monitored) if fresh_info else monitored
 
         return make
 
-    vec = DummyVecEnv([maker(i) for i in range(n)])
+    if processes < 1:
+        raise ValueError(f"processes must be at least 1, got {processes}")
+    if processes > 1:
+        from agents.rl.vec_env import SplitVecEnv
+
+        vec = SplitVecEnv([maker(i) for i in range(n)], processes)
+    else:
+        vec = DummyVecEnv([maker(i) for i in range(n)])
     vec.seed(seed)  # env i: its TrainingSeeds generator restarts from seed + i
     return vec
 

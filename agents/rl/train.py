@@ -23,12 +23,19 @@ from scratch on one field (8 envs) trains other weights with two threads (the gr
 sums are split differently), while the 12-env fine-tuning of ``bc_dagger_ppo`` gave the
 same weights, bit for bit, with one or two. So the count is part of the run's settings
 (``config.json``, the card) and a rerun with the same count gives the same model.
+
+Env processes (``processes``, ``--processes``; the command's default is 2 on a machine
+with two or more CPUs): the training envs are stepped in that many processes at once
+(`agents.rl.vec_env.SplitVecEnv`), with torch down to one thread while they step
+(`RolloutThreads`). The envs, their order and their seeds are those of one process, so
+the weights are the same, bit for bit, for any count (tested), and a resume may change it.
 """
 
 from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +53,8 @@ from agents.rl.validation import (
 
 #: Algorithms trained by `train` (``bc_dagger`` is `agents.rl.imitation`).
 RL_ALGOS = ("ppo", "sac", "recurrent_ppo")
+#: ``config.json`` keys a resume may change: they do not change the weights.
+RESUMABLE = ("command", "env_processes")
 #: The observation an algorithm gets by default.
 DEFAULT_OBS = {"ppo": "memory", "sac": "memory", "recurrent_ppo": "flat"}
 
@@ -73,7 +82,8 @@ def prepare_run(out: Path, config: dict[str, Any]) -> None:
     if path.exists():
         old = json.loads(path.read_text())
         old.setdefault("torch_threads", 1)  # runs made before the setting existed
-        keys = [k for k in config if k != "command" and old.get(k) != config[k]]
+        # neither the command line nor the env processes change what a run learns
+        keys = [k for k in config if k not in RESUMABLE and old.get(k) != config[k]]
         if keys:
             raise TrainingError(
                 f"{out} holds a run with other settings ({', '.join(keys)} differ); "
@@ -102,6 +112,7 @@ def train(
     overrides: dict[str, Any] | None = None,
     threads: int = 1,
     conf_file: Path | None = None,
+    processes: int = 1,
 ) -> Path:
     """Train (or resume) one run; returns the path of ``model.zip``.
 
@@ -125,6 +136,11 @@ def train(
             validation maps are those of the first.
         init_from: a model zip (say a BC + DAgger one) whose policy weights, log-std
             included, start this run (PPO fine-tuning); same network shape required.
+        threads: torch threads (``torch.set_num_threads``).
+        conf_file: an RL-Zoo YAML file instead of ``agents/hyperparams/ALGO.yml``.
+        processes: processes that step the training envs (`SplitVecEnv`; 1: SB3's
+            ``DummyVecEnv``). The weights are the same for any count; with more than one,
+            torch runs one thread while the envs step (`RolloutThreads`).
     """
     import torch
 
@@ -144,6 +160,8 @@ def train(
         raise TrainingError(f"--timesteps must be positive, got {total}")
     if threads < 1:
         raise TrainingError(f"--threads must be at least 1, got {threads}")
+    if processes < 1:
+        raise TrainingError(f"--processes must be at least 1, got {processes}")
     n_envs = int(zoo.get("n_envs", 1))
     env_kwargs = dict(env_kwargs or {})
     also = [(e, dict(k)) for e, k in (also or [])]
@@ -165,6 +183,7 @@ def train(
         "init_from": str(init_from) if init_from else None,
         "seed_ranges": cards.seed_ranges(),
         "torch_threads": threads,
+        "env_processes": processes,
         "command": command,
     }
     prepare_run(out, config)
@@ -172,7 +191,7 @@ def train(
     clock = cards.WallClock(out)  # a kill loses at most the time since its last rollout
     torch.set_num_threads(threads)
     cls = algo_class(algo)
-    venv = make_train_env(env_id, obs, n_envs, seed, env_kwargs, also=also)
+    venv = make_train_env(env_id, obs, n_envs, seed, env_kwargs, also=also, processes=processes)
     seeds = validation_seeds(eval_maps)
     eval_env = make_eval_env(env_id, obs, seeds, env_kwargs)
     optima = map_optima(env_id, seeds, env_kwargs, cache=out / "optima.json")
@@ -213,6 +232,8 @@ def train(
                 ) from e
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
+    from agents.rl.vec_env import RolloutThreads
+
     callbacks = CallbackList(
         [
             CheckpointCallback(
@@ -222,16 +243,21 @@ def train(
             ),
             make_validation_callback(eval_env, optima, out, max(eval_freq // venv.num_envs, 1)),
             make_wall_clock_callback(clock),
+            *([RolloutThreads(1)] if processes > 1 and threads > 1 else []),
         ]
     )
     if total > done:
-        model.learn(
-            total_timesteps=total - done,
-            callback=callbacks,
-            reset_num_timesteps=done == 0,
-            progress_bar=progress_bar,
-            tb_log_name=algo,
-        )
+        with warnings.catch_warnings():
+            # EvalCallback warns when the validation env (one DummyVecEnv) is not of the
+            # training envs' VecEnv type; a SplitVecEnv holds the same kind of envs
+            warnings.filterwarnings("ignore", "Training and eval env are not of the same type")
+            model.learn(
+                total_timesteps=total - done,
+                callback=callbacks,
+                reset_num_timesteps=done == 0,
+                progress_bar=progress_bar,
+                tb_log_name=algo,
+            )
     model_path = out / "model.zip"
     model.save(str(model_path))
     curve = read_curve(out / "curve.csv")
@@ -250,11 +276,12 @@ def train(
             "init_from": str(init_from) if init_from else None,
             "env_kwargs": env_kwargs,
             "obs": obs,
-            "encoder": _encoder_kwargs(venv.envs[0]),
+            "encoder": _encoder_kwargs(venv),
             "wrappers": [_wrapper_name(obs)],
             "seed": seed,
             "seed_ranges": cards.seed_ranges(),
             "torch_threads": threads,
+            "env_processes": processes,
             "timesteps": int(model.num_timesteps),
             "wall_time_s": round(clock.tick(), 1),
             "commit": commit,
@@ -287,11 +314,14 @@ def make_wall_clock_callback(clock: cards.WallClock) -> Any:
     return _WallClock()
 
 
-def _encoder_kwargs(env: Any) -> dict[str, Any]:
-    """The memory encoder's settings of a training env ({} for the flat observation)."""
-    while env is not None and not hasattr(env, "encoder"):
-        env = getattr(env, "env", None)
-    return {} if env is None else env.encoder.kwargs()
+def _encoder_kwargs(venv: Any) -> dict[str, Any]:
+    """The memory encoder's settings of the training envs ({} for the flat observation),
+    read from env 0, which a `SplitVecEnv` steps in this process."""
+    try:
+        encoder = venv.get_attr("encoder", [0])[0]
+    except AttributeError:
+        return {}
+    return encoder.kwargs()
 
 
 def _wrapper_name(obs: str) -> str:
