@@ -20,8 +20,10 @@ def train_one(task: tuple, algo: str, env_id: str, obs: str | None, timesteps: i
     from agents.rl.train import train
 
     seed = task[0]
+    # one env process per task (`train`'s default; the command's is 2): the parallel tasks
+    # already fill the cores, and a pool's daemonic workers may not start processes
     path = train(algo, env_id, Path(out) / f"seed_{seed}", obs=obs, timesteps=timesteps,
-                 seed=seed, progress_bar=False, name=f"{algo}-seed{seed}")  # fmt: skip
+                 seed=seed, progress_bar=False, name=f"{algo}-seed{seed}", processes=1)  # fmt: skip
     return ("model", str(path))
 
 

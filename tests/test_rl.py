@@ -265,6 +265,25 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     assert card["wall_time_s"] > 10000.0  # the time before the kill is kept, not restarted
 
 
+@pytest.mark.integration
+def test_several_seeds_train_as_independent_tasks(tmp_path):
+    # scripts/train_seeds.py: two seeds of one configuration as two parallel local tasks
+    pytest.importorskip("stable_baselines3")
+    from tests.scripts import load_script
+
+    weight_differences = load_script("compare_models").weight_differences
+    out = tmp_path / "seeds"
+    res = run([sys.executable, str(ROOT / "scripts" / "train_seeds.py"), "--algo", "ppo",
+               "--env", "LunarNav-A-v0", "--timesteps", "2048", "--seeds", "5,6", "--jobs",
+               "2", "--out", str(out)], cwd=ROOT)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    cards = [json.loads((out / f"seed_{s}" / "model.json").read_text()) for s in (5, 6)]
+    assert [c["seed"] for c in cards] == [5, 6] and all(c["timesteps"] == 2048 for c in cards)
+    assert all(c["env_processes"] == 1 for c in cards)  # one env process per task
+    diffs = weight_differences(out / "seed_5" / "model.zip", out / "seed_6" / "model.zip")
+    assert max(diffs.values()) > 0  # two seeds, two networks
+
+
 def test_the_wall_clock_carries_its_total_across_processes(tmp_path):
     from agents.rl.cards import WallClock
 
