@@ -23,10 +23,11 @@ def _per_env(result: Any, envs: list[int]) -> list[Any]:
 
 
 #: How long a `SplitVecEnv` process polls its pipe before it blocks on it, in seconds.
-#: A blocked process sleeps, and waking a sleeping CPU of this VM took about 0.6 ms
-#: (measured: the worker's block answered that much after its own work was done), a
-#: quarter of a 12-env step; a rollout's next message comes within a millisecond, while
-#: during PPO's gradient updates the worker soon blocks and leaves its CPU to torch.
+#: A blocked process sleeps, and a sleeping CPU of this VM wakes slowly: with blocking
+#: reads a worker's answer arrived about 0.6 ms after its work had ended, with polling
+#: 0.39 ms (medians over 800 steps of 12 envs, whose whole step takes some 2 ms; the rest
+#: is pickling). A rollout's next message comes within a millisecond, while during PPO's
+#: gradient updates the worker soon blocks and leaves its CPU to torch.
 SPIN_S = 0.002
 
 
