@@ -35,6 +35,7 @@ import json
 import math
 import os
 import sqlite3
+import tempfile
 import time
 import zlib
 from dataclasses import dataclass, fields
@@ -270,9 +271,10 @@ class RecordStore:
         directory = Path(directory)
         try:
             directory.mkdir(parents=True, exist_ok=True)
-            probe = directory / ".write-test"
-            probe.write_bytes(b"")
-            probe.unlink()
+            # a probe of this process's own (two runs started at once on a new directory
+            # shared one name, and the second's unlink found the first had removed it)
+            with tempfile.TemporaryFile(dir=directory):
+                pass
         except OSError as e:
             raise cls.ERROR(f"cannot write to {str(directory)!r}: {e.strerror or e}") from e
         lock_fd = cls._lock(directory)
