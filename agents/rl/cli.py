@@ -199,8 +199,6 @@ def run(args: argparse.Namespace, env_kwargs_parser: Any) -> int:
         if args.timesteps is not None and args.timesteps < 1:
             raise ValueError(f"--timesteps must be positive, got {args.timesteps}")
         processes = min(2, os.cpu_count() or 1) if args.processes is None else args.processes
-        if processes < 1:
-            raise ValueError(f"--processes must be at least 1, got {processes}")
         path = train(
             args.algo,
             configs[0][0],

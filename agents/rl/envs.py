@@ -91,8 +91,8 @@ class FreshInfo(gym.Wrapper):
     ``episode`` dict), so that copy protects nothing here. It walks some 40 objects per env
     and step: 18 us of the 270 us an env step of ``bc_dagger_ppo``'s fine-tuning takes
     (``timeit`` on its 12 envs driven by ``bc_dagger_rapf``), about 3 % of the training time,
-    too little for ``scripts/bench_ppo_throughput.py`` to resolve on this machine (its
-    ``deepcopy`` rows). Rather than replace SB3's vector env, this wrapper, outermost on each
+    too little for ``scripts/bench_ppo_throughput.py`` to resolve on this machine (the
+    ``deepcopy`` rows it had in the release that added this wrapper). Rather than replace SB3's vector env, this wrapper, outermost on each
     env, returns the info as a dict whose ``__deepcopy__`` copies the top level only. Values
     are untouched, so training gives the same weights with it or without it (tested); a test
     checks that two steps' infos share no mutable object, the condition this relies on.
@@ -143,8 +143,8 @@ def make_train_env(
     Env i runs configuration ``i % k`` of the k configurations ``(env_id, env_kwargs)``
     followed by `also` (other env ids or obstacle regions), so a run can train on several
     scenarios at once; `n_envs` is rounded up to a multiple of k. SB3's ``Monitor`` wraps
-    each env, and `FreshInfo` (unless `fresh_info` is false: the throughput benchmark's
-    comparison) wraps that.
+    each env, and `FreshInfo` (unless `fresh_info` is false: the tests' comparison of
+    the two) wraps that.
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -168,14 +168,12 @@ def make_train_env(
 
         return make
 
-    if processes < 1:
-        raise ValueError(f"processes must be at least 1, got {processes}")
-    if processes > 1:
+    if processes == 1:
+        vec = DummyVecEnv([maker(i) for i in range(n)])
+    else:  # SplitVecEnv refuses a count below 1
         from agents.rl.vec_env import SplitVecEnv
 
         vec = SplitVecEnv([maker(i) for i in range(n)], processes)
-    else:
-        vec = DummyVecEnv([maker(i) for i in range(n)])
     vec.seed(seed)  # env i: its TrainingSeeds generator restarts from seed + i
     return vec
 
