@@ -42,8 +42,8 @@ def test_camera_size_margin_is_the_k_sigma_bound_of_one_sighting_over_sqrt_n():
     far = math.hypot(sig_s, 2 * sig_r)
     expected = z_quantile(P_SIZE) * max(far, flank)
     assert m.size_m(np.array([r]), np.array([1]))[0] == pytest.approx(expected)
-    # One sigma (z = 0.99, p = 0.16): 0.063 m for one sighting at the 0.8 m range.
-    assert expected == pytest.approx(0.994 * 0.0632, rel=0.01)
+    # z = 2.05 (p = 0.02): 0.13 m for one sighting at the 0.8 m range (sigma 0.0632 m).
+    assert expected == pytest.approx(2.054 * 0.0632, rel=0.01)
     # Averaging n independent sightings shrinks it as 1 / sqrt(n).
     four = m.size_m(np.array([r, r]), np.array([1, 4]))
     assert four[1] == pytest.approx(four[0] / 2)

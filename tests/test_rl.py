@@ -255,7 +255,8 @@ def test_a_killed_training_run_resumes_from_its_last_checkpoint(tmp_path):
     assert res.returncode != 0 and "other settings" in res.stderr  # timesteps differ
     res = run([*cmd, "--threads", "2"])  # another thread count rounds differently
     assert res.returncode != 0 and "torch_threads" in res.stderr
-    assert json.loads((out / "config.json").read_text())["env_processes"] == 2  # the default
+    default_processes = min(2, os.cpu_count() or 1)  # the command's default
+    assert json.loads((out / "config.json").read_text())["env_processes"] == default_processes
     res = run([*cmd, "--processes", "1"])  # the env processes change no weight: accepted
     assert res.returncode == 0, res.stderr[-2000:]
     assert "resuming" in res.stdout

@@ -100,7 +100,7 @@ def test_safe_names_are_checked_and_made():
     check_policy_name("safe:reactive")
     check_policy_name("safe:sb3:anything")
     for bad, needle in [("safe:rapf", "already"), ("safe:", "names no policy"),
-                        ("safe:safe:reactive", "already"), ("safe:nope", "unknown policy")]:  # fmt: skip
+                        ("safe:safe:reactive", "already"), ("safe:nope", "policy 'safe:nope': unknown policy 'nope'")]:  # fmt: skip
         with pytest.raises(ValueError, match=needle):
             check_policy_name(bad)
     env = LunarNavEnv()

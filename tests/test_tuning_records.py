@@ -102,31 +102,23 @@ def test_a_killed_study_resumes_and_reuses_its_episodes(tmp_path):
     assert store.conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0] == n_before
 
 
-def test_the_shipped_camera_size_margin_is_the_sweeps_choice():
-    """docs/tuning/size-margin-table.md: the shipped `P_SIZE` is the candidate with the
-    highest mean camera reachability among those without a collision with a detected
-    obstacle (the rule in `agents.policies.margins`)."""
-    import re
+def test_the_shipped_camera_size_margin_is_the_contact_risk_choice():
+    """docs/tuning/margins/contact-risk.json: the shipped `P_SIZE` is the largest candidate whose
+    estimated rover-disc touches with seen obstacles stay at most 1 per 10 500 episodes
+    (the rule in `agents.policies.margins`), on tuning seeds, with the same budget for
+    every candidate; a larger margin bought reachability's loss for it."""
+    import json
 
     from agents.policies.margins import P_SIZE
     from agents.policies.planner_policy import AdapterParams
 
-    text = (RECORDS / "size-margin-table.md").read_text()
-    reach: dict[float, list[float]] = {}
-    detected: dict[float, int] = {}
-    for line in text.splitlines():
-        m = re.match(
-            r"\| camera size margin at p = ([0-9.e-]+) \(z = [0-9.]+\) \| \w+ \|(.*)", line
-        )
-        if not m:
-            continue
-        p, cells = float(m.group(1)), [c.strip() for c in m.group(2).split("|")]
-        for r_cell, coll in ((cells[0], cells[2]), (cells[3], cells[5])):
-            reach.setdefault(p, []).append(float(r_cell.split()[0]))
-            n = re.match(r"(\d+)(?: \((\d+) u\.\))?", coll)
-            detected[p] = detected.get(p, 0) + int(n.group(1)) - int(n.group(2) or 0)
-    assert len(reach) >= 4 and all(len(v) == 10 for v in reach.values())  # 5 planners x A, C
-    safe = [p for p in reach if detected[p] == 0]
-    best = max(safe, key=lambda p: sum(reach[p]))
-    assert P_SIZE == best == AdapterParams().size_p
-    assert any(detected[p] > 0 for p in reach if p > best)  # the next candidate up is unsafe
+    record = json.loads((RECORDS / "margins" / "contact-risk.json").read_text())
+    assert len(record) >= 4
+    budgets = {(r["maps"], r["first_seed"], r["scenarios"], r["policies"]) for r in record.values()}
+    assert len(budgets) == 1 and next(iter(budgets))[1] >= 1_000_000  # tuning seeds, one budget
+    assert all(r["episodes"] == 840 for r in record.values())
+    safe = [r["size_p"] for r in record.values() if r["disc_touches_per_10500"] <= 1.0]
+    assert P_SIZE == max(safe) == AdapterParams().size_p
+    bigger = [r for r in record.values() if r["size_p"] > P_SIZE]
+    assert bigger and all(r["disc_touches_per_10500"] > 1.0 for r in bigger)
+    assert all(r["reachability"] > record[f"{P_SIZE:g}"]["reachability"] for r in bigger)

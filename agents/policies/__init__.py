@@ -85,7 +85,10 @@ def check_policy_name(name: str) -> None:
             )
         if not inner:
             raise ValueError(f"policy {name!r} names no policy; give {SAFE_PREFIX}POLICY")
-        check_policy_name(inner)
+        try:
+            check_policy_name(inner)
+        except ValueError as e:
+            raise ValueError(f"policy {name!r}: {e}") from None
         return
     if name.startswith(SB3_PREFIX):
         if not name[len(SB3_PREFIX) :].strip():

@@ -32,20 +32,33 @@ each sighting's own range and uses the exact variance of that mean, ``z(p_size) 
 sqrt(sum_i sigma_1(S_i)^2) / n`` (`Margins.size_from_var`): an obstacle approached from the
 edge of the cone is known better than its first sighting.
 
-``p_size`` = 0.16 (``z`` = 0.99, one sigma), chosen in the loop on tuning seeds. The first
-choice, 1e-3 (``z`` = 3.09: on 12 camera episodes the boundary error of every remembered
-obstacle within 0.5 m of the rover stayed below 2.8 times the model's sigma, 2 300 samples),
-is a bound on one sighting's error, but the margin is applied from the first sighting on,
-at 0.8 m, where it closes the gaps the planners would take (0.19-0.36 m): APF, RVF,
-CRBAPF* and RAPF lost 2-30 points of camera reachability to it without a single collision
-to show for it. The sweep (``scripts/ablation.py --sensor camera --maps 30 --first-seed
-1100000 --variants final,size_margin_fixed,size_p_0.01,size_p_0.05,size_p_0.16,size_p_0.31``:
-30 maps of A and C from tuning seed 1 100 000, the five ablation planners; record in
-docs/tuning/size-margin.md) took the largest reachability over all planners and both
-scenarios with no collision with an obstacle detected before the contact: p = 1e-3, 0.01,
-0.05, 0.16, 0.31 gave 67.0, 72.0, 77.0, 80.7, 83.3 %, and 0.31 let RVF hit 2 detected rocks.
-The margin of an obstacle near the rover is still mostly the slip margin plus this one after
-its many sightings; the safety layer's threshold adds the same size term.
+``p_size`` = 0.02 (``z`` = 2.05), the third choice, made on tuning seeds by the rate of
+rover-disc touches with seen obstacles (``scripts/contact_risk.py``; record
+docs/tuning/margins/contact-risk.json, account in docs/tuning/size-margin.md). Each candidate ran
+the seven planners on 40 maps of A, B and C from tuning seed 1 100 000 (840 camera
+episodes); the smallest clearance of every pass of a remembered obstacle gave, by a
+peaks-over-threshold tail, the expected number of touches of the rover disc with a seen
+obstacle in a table of the evaluation's size (10 500 episodes). The rule, fixed before the
+runs: the largest candidate with at most one. p = 0.16, 0.05, 0.02, 0.01 gave 31, 6.8,
+0.38, 0.40 touches (mean reachability 86.8, 83.7, 81.2, 80.1 %). The history:
+
+* 1e-3 (``z`` = 3.09), the first: a bound on one sighting's error (on 12 camera episodes
+  the boundary error of every remembered obstacle within 0.5 m of the rover stayed below
+  2.8 times the model's sigma), but applied from the first sighting on, at 0.8 m, it closed
+  the gaps the planners would take (0.19-0.36 m): APF, RVF, CRBAPF* and RAPF lost 2-30
+  points of camera reachability to it without a single collision to show for it.
+* 0.16 (``z`` = 0.99), the second: the largest reachability with no collision with a
+  detected obstacle in a sweep of 1 800 tuning episodes (``scripts/ablation.py --sensor
+  camera --maps 30 --first-seed 1100000 --variants ...``: p = 1e-3, 0.01, 0.05, 0.16, 0.31
+  gave 67.0, 72.0, 77.0, 80.7, 83.3 %; 0.31 let RVF hit 2 detected rocks). The 500-map
+  camera table then had 6 contacts with seen obstacles in 10 500 episodes (0.06 %), a rate
+  that budget could not see; replayed, they were 1.6-3.1 sigma errors of the memory at a
+  close pass, the tail a one-sigma margin allows (the size model itself is unbiased,
+  ``scripts/margin_errors.py --calibrate``). Counting contacts on tuning seeds would have
+  needed about 10 000 episodes per candidate; the tail estimate needs 840.
+
+The safety layer's threshold adds the same size term, so a rover following its plan still
+never meets the threshold.
 With the ``virtual``, ``wide`` and ``oracle`` sensors and no localisation noise it is zero:
 they report the obstacles exactly. (The 10 % of the radius used before was meant for the
 camera's size error and was applied to the perfect sensors too.)
@@ -95,9 +108,9 @@ import numpy as np
 from lunar_nav_env.config import LunarNavConfig
 from lunar_nav_env.rover import SlipModel
 
-#: Exceedance probability of the size margin per obstacle and direction (z = 0.99; chosen on
-#: tuning seeds, see the module docstring).
-P_SIZE = 0.16
+#: Exceedance probability of the size margin per obstacle and direction (z = 2.05; chosen on
+#: tuning seeds by the rate of disc touches with seen obstacles, see the module docstring).
+P_SIZE = 0.02
 #: Exceedance probability of the slip margin over one replanning horizon.
 P_SLIP = 1e-3
 #: Exceedance probability of the one-step slip bound used by the safety layer.

@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.policies.batching import per_env
 from agents.policies.margins import P_SIZE, Margins
 from agents.policies.safety import SafetyLayer, SeenMap
 from lunar_nav_env.config import LunarNavConfig
@@ -133,7 +134,7 @@ class AdapterParams(Params):
             ``"fixed"`` (the old 0.05 m + 10 % of the radius for every sensor, retried at half;
             replaces the slip margin too) or ``"none"``.
         size_p: exceedance probability of the size margin per obstacle and direction
-            (`agents.policies.margins.P_SIZE`, 0.16: chosen on tuning seeds there).
+            (`agents.policies.margins.P_SIZE`, 0.02: chosen on tuning seeds there).
         slip_margin: add the slip margin derived from the slip model.
         safety_layer: run every command through the safety layer.
         max_blocked_steps: consecutive steps stopped by the safety layer before giving up.
@@ -377,23 +378,9 @@ class PlannerPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, object]:
         """Return ``(action, state)`` for one observation or a VecEnv batch (see above)."""
-        pose = np.asarray(observation["pose"])
-        if pose.ndim == 1:
-            start = episode_start is not None and bool(np.any(episode_start))
-            return self._act(0, observation, start), state
-        n = pose.shape[0]
-        starts = (
-            np.zeros(n, bool)
-            if episode_start is None
-            else np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-        )
-        actions = np.stack(
-            [
-                self._act(i, {k: np.asarray(v)[i] for k, v in observation.items()}, bool(starts[i]))
-                for i in range(n)
-            ]
-        )
-        return actions, state
+        batched, items = per_env(observation, episode_start)
+        actions = [self._act(i, obs, start) for i, obs, start in items]
+        return (np.stack(actions) if batched else actions[0]), state
 
     # ---------------------------------------------------------------- internals
     def _act(self, index: int, observation: dict[str, np.ndarray], start: bool) -> np.ndarray:

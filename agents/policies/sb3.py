@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.policies.batching import per_env
+
 #: Folder of the shipped models (package data).
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
@@ -201,23 +203,13 @@ class SB3Policy:
 
     def encode(self, observation: dict[str, np.ndarray], episode_start: Any = None) -> np.ndarray:
         """The model inputs for one observation or a batch (encoders reset on starts)."""
-        pose = np.asarray(observation["pose"])
-        batched = pose.ndim == 2
-        n = pose.shape[0] if batched else 1
-        starts = (
-            np.zeros(n, bool)
-            if episode_start is None
-            else np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-        )
+        batched, items = per_env(observation, episode_start)
         rows = []
-        for i in range(n):
+        for i, obs, start in items:
             enc = self._encoder(i)
-            if starts[i]:
+            if start:
                 enc.reset()
-            obs_i = (
-                {k: np.asarray(v)[i] for k, v in observation.items()} if batched else observation
-            )
-            rows.append(enc.encode(obs_i))
+            rows.append(enc.encode(obs))
         return np.stack(rows) if batched else rows[0]
 
     def predict(

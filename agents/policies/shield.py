@@ -41,10 +41,11 @@ the escapes stopped the rover for good on 21 of 30 test maps.
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
+
+from agents.policies.batching import per_env
 
 
 class SafetyShield:
@@ -63,7 +64,6 @@ class SafetyShield:
         # The host provides the executor: margins, safety layer, per-env memory and seen map,
         # and `_guard`. Its planner is never called.
         self._host = PlannerPolicy.for_env(env, "rapf")
-        self.shield_time_s = 0.0
 
     # ------------------------------------------------------------------ contract
     def predict(
@@ -75,32 +75,12 @@ class SafetyShield:
     ) -> tuple[np.ndarray, Any]:
         """The wrapped policy's action for each env, made safe (one observation or a batch)."""
         action, state = self.inner.predict(observation, state, episode_start, deterministic)
-        t0 = time.perf_counter()
         action = np.asarray(action, dtype=np.float32)
-        pose = np.asarray(observation["pose"])
-        if pose.ndim == 1:
-            start = episode_start is not None and bool(np.any(episode_start))
-            out = self._shield(0, observation, action, start)
-        else:
-            n = pose.shape[0]
-            starts = (
-                np.zeros(n, bool)
-                if episode_start is None
-                else np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-            )
-            out = np.stack(
-                [
-                    self._shield(
-                        i,
-                        {k: np.asarray(v)[i] for k, v in observation.items()},
-                        action[i],
-                        bool(starts[i]),
-                    )
-                    for i in range(n)
-                ]
-            )
-        self.shield_time_s += time.perf_counter() - t0
-        return out, state
+        batched, items = per_env(observation, episode_start)
+        out = [
+            self._shield(i, obs, action[i] if batched else action, start) for i, obs, start in items
+        ]
+        return (np.stack(out) if batched else out[0]), state
 
     def _shield(
         self, index: int, observation: dict[str, np.ndarray], action: np.ndarray, start: bool
