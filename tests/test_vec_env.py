@@ -87,12 +87,18 @@ def _failing_env() -> gym.Env:
 
 def test_a_worker_that_fails_says_why_and_bad_counts_are_refused():
     def ok() -> gym.Env:
-        return gym.make("LunarNav-A-v0")
+        return gym.make("lunar_nav_env:LunarNav-A-v0")  # registers the ids in any process
 
     with pytest.raises(ValueError, match="no such map 12345"):  # the worker's own error
         SplitVecEnv([ok, _failing_env], processes=2)
     with pytest.raises(ValueError, match="processes must be at least 1, got 0"):
         SplitVecEnv([ok], processes=0)
+    # A worker that is gone (killed, say) does not stop the others' close.
+    venv = SplitVecEnv([ok, ok, ok], processes=3)
+    venv._processes[0].kill()
+    venv._processes[0].join()
+    venv.close()
+    assert venv.closed and not any(p.is_alive() for p in venv._processes)
     with pytest.raises(ValueError, match="processes must be at least 1, got 0"):
         make_train_env("LunarNav-A-v0", "memory", 2, 0, processes=0)
 

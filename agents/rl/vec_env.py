@@ -69,13 +69,19 @@ def _serve(vec: DummyVecEnv, cmd: str, data: Any) -> Any:
 def _split_worker(remote: Any, parent_remote: Any, fns_wrapper: Any) -> None:
     """A `SplitVecEnv` worker: a ``DummyVecEnv`` of its envs, driven over `remote`. Each
     answer is ``(True, value)`` or ``(False, (exception, traceback))``; the worker goes on
-    after a failed command, and stops if its envs cannot be made."""
+    after a failed command. If its envs cannot be made it says why, and waits for the close
+    before it exits: a worker that closed its end with the close unread would reset the
+    connection, and the main process's read would fail with ``ConnectionResetError``
+    instead of the worker's own error (seen once in CI under load)."""
     parent_remote.close()
     try:
         try:
             vec = DummyVecEnv(fns_wrapper.var)
         except Exception as e:
             remote.send(_error(e))
+            while _recv(remote)[0] != "close":
+                remote.send((False, (RuntimeError("this worker's envs could not be made"), "")))
+            remote.send((True, None))
             return
         remote.send((True, None))
         while True:
@@ -95,14 +101,17 @@ def _split_worker(remote: Any, parent_remote: Any, fns_wrapper: Any) -> None:
         remote.close()
 
 
-def _answers(remotes: Sequence[Any]) -> list[Any]:
+def _answers(remotes: Sequence[Any], gone_ok: bool = False) -> list[Any]:
     """The answers of the workers at `remotes`, each read before any error is raised (so
-    that no answer is left in a pipe); a worker's error is raised with its traceback."""
+    that no answer is left in a pipe); a worker's error is raised with its traceback.
+    With `gone_ok` (closing), a worker that has exited already is skipped."""
     raw = []
     for remote in remotes:
         try:
             raw.append(_recv(remote))
-        except EOFError:
+        except (EOFError, ConnectionResetError):
+            if gone_ok:
+                continue
             raise RuntimeError(
                 "a SplitVecEnv worker exited without answering (its traceback is above); "
                 'a script that makes one needs the `if __name__ == "__main__":` guard, '
@@ -263,7 +272,7 @@ class SplitVecEnv(VecEnv):
             except (BrokenPipeError, OSError):
                 pass
         try:
-            _answers(live)
+            _answers(live, gone_ok=True)
         finally:
             for p in self._processes:
                 p.join(timeout=10)
