@@ -12,9 +12,9 @@ per candidate margin. This script estimates their rate from every close pass ins
   one true obstacle, and its clearance is the smallest over the episode;
 * the event counted is a **disc touch**: the rover's circumscribed disc (0.20 m, what the
   planners and the safety layer keep clear) reaching a seen obstacle. It is necessary for
-  a contact (the footprint's legs stop at 0.16 m) and about four times as frequent (at the
-  one-sigma margin: about 25 estimated disc touches per 10 500 episodes here, against the
-  6 contacts the evaluation table had);
+  a contact (the footprint's legs stop at 0.16 m) and about five times as frequent (at the
+  one-sigma margin: 31 estimated disc touches per 10 500 episodes here, against the 6
+  contacts the evaluation table had);
 * its probability per pass is a peaks-over-threshold estimate: the ``k`` (30) smallest
   clearances of all passes, below the threshold ``u`` (the (k+1)-th smallest), are taken to
   have an exponential tail (the generalised Pareto law of shape 0; its maximum-likelihood
@@ -169,8 +169,10 @@ def main() -> None:
     if args.first_seed < 1_000_000:
         raise SystemExit(f"--first-seed {args.first_seed}: use tuning seeds (1 000 000+)")
     args.out.mkdir(parents=True, exist_ok=True)
-    tag = "default" if args.size_p is None else f"p{args.size_p:g}"
-    store = args.out / f"{tag}.jsonl"
+    from agents.policies.margins import P_SIZE
+
+    size_p = P_SIZE if args.size_p is None else args.size_p
+    store = args.out / f"p{size_p:g}.jsonl"  # one store per value, whatever the default is
     done = set()
     rows: list[dict] = []
     if store.exists():
@@ -182,7 +184,7 @@ def main() -> None:
             rows.append(r)
             done.add((r["scenario"], r["policy"], r["seed"]))
     tasks = [
-        (s, p, seed, args.size_p, args.slip)
+        (s, p, seed, size_p, args.slip)
         for seed in range(args.first_seed, args.first_seed + args.maps)
         for s in args.scenarios.split(",")
         for p in args.policies.split(",")
@@ -197,12 +199,9 @@ def main() -> None:
     summary = summarise(rows)
     print(json.dumps(summary, indent=2))
     if args.record is not None:
-        from agents.policies.margins import P_SIZE
-
         record = json.loads(args.record.read_text()) if args.record.exists() else {}
-        p = P_SIZE if args.size_p is None else args.size_p
-        record[f"{p:g}"] = {
-            "size_p": p,
+        record[f"{size_p:g}"] = {
+            "size_p": size_p,
             "maps": args.maps,
             "first_seed": args.first_seed,
             "scenarios": args.scenarios,

@@ -21,8 +21,8 @@ def laplace_clearances(n_episodes: int, per_episode: int, shift_m: float, seed: 
 
 def test_the_tail_estimate_recovers_a_known_rare_rate():
     """1 000 episodes of 100 passes whose true touch rate is 2.3e-5 per pass (24 touches
-    per 10 500 episodes): the estimate lands within a factor 1.6, where counting the
-    touches alone sees 0-5 of them."""
+    per 10 500 episodes): the estimate lands within a factor 1.6, where the data hold 2
+    touches to count."""
     ep = laplace_clearances(1000, 100, 0.10, seed=2_000_000)
     truth = 10_500 * 100 * 0.5 * math.exp(-10.0)
     got = cr.touches_in(ep)
